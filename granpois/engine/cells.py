@@ -1,0 +1,62 @@
+"""Cell lists: a doubly linked list of particles per cell, so a move between cells is O(1).
+
+Cells tile the box: along a periodic axis [0, L) in `ncell[a]` cells (>= 3, so that the 3^dim
+neighbourhood holds no cell twice); along a walled axis [0, W] (centres stay inside [d/2, W - d/2]).
+Cell sides are >= d, so a particle can only touch particles in its own or adjacent cells. Shapes:
+cellc (N, 3) int64 cell coordinates (z = 0 in 2D); chead (ncells,), cnext/cprev (N,) int64, -1 = none.
+"""
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def flat_cell(cx, cy, cz, ncell):
+    return cx + ncell[0] * (cy + ncell[1] * cz)
+
+
+@njit(cache=True)
+def cell_insert(i, c, chead, cnext, cprev):
+    head = chead[c]
+    cnext[i] = head
+    cprev[i] = -1
+    if head >= 0:
+        cprev[head] = i
+    chead[c] = i
+
+
+@njit(cache=True)
+def cell_remove(i, c, chead, cnext, cprev):
+    nxt = cnext[i]
+    prv = cprev[i]
+    if prv >= 0:
+        cnext[prv] = nxt
+    else:
+        chead[c] = nxt
+    if nxt >= 0:
+        cprev[nxt] = prv
+
+
+@njit(cache=True)
+def build_cells(P, cellc, chead, cnext, cprev, ncell, cellw, dim):
+    """Assign every particle to the cell holding its position and link the lists."""
+    chead[:] = -1
+    for i in range(P.shape[0]):
+        for a in range(dim):
+            c = int(P[i, a] / cellw[a])
+            cellc[i, a] = min(max(c, 0), ncell[a] - 1)
+        c = flat_cell(cellc[i, 0], cellc[i, 1], cellc[i, 2], ncell)
+        cell_insert(i, c, chead, cnext, cprev)
+
+
+def cell_grid(box, walls, cell_size):
+    """Cells per axis and their sides for a box; periodic axes get >= 3 cells of side >= cell_size."""
+    ncell = np.ones(3, dtype=np.int64)
+    cellw = np.ones(3, dtype=np.float64)
+    for a, (edge, walled) in enumerate(zip(box, walls)):
+        n = max(1, int(edge / cell_size))
+        if not walled and n < 3:
+            raise ValueError(f"axis {a}: periodic edge {edge} holds fewer than 3 cells of side >= 1")
+        ncell[a] = n
+        cellw[a] = edge / n
+    return ncell, cellw

@@ -1,0 +1,129 @@
+"""Resolution: "run the event" -- move the particles it touches to its time and apply the rule.
+
+Each rule returns a status code (0 = fine); the loop passes errors up to Python.
+"""
+
+from numba import njit
+
+from .codes import (A_ELOSS_PAIR, A_ELOSS_WALL, A_VIRIAL, A_WALL_IMPULSE, C_TC_ELASTIC, P_BETA,
+                    P_BETA_SPAN, P_COLLAPSE_COUNT, P_COLLAPSE_DT, P_EN, P_EW, P_G, P_OVERLAP_TOL, P_TC,
+                    ST_COLLAPSE, ST_NONFINITE, ST_OVERLAP, ST_WALL_PENETRATION, TLAST, TLOC, VX, X)
+from .predict import state_at
+
+
+@njit(cache=True)
+def move_to(P, i, t, g):
+    """Bring particle i's stored state to time t (the delayed update)."""
+    x, y, z, vx, vy, vz = state_at(P, i, t, g)
+    P[i, 0], P[i, 1], P[i, 2], P[i, 3], P[i, 4], P[i, 5], P[i, TLOC] = x, y, z, vx, vy, vz, t
+
+
+@njit(cache=True)
+def _kahan_add(acc, k, value):
+    """acc[k] += value with the compensation kept in acc[k + 1]: ledgers close to round-off."""
+    y = value - acc[k + 1]
+    s = acc[k] + y
+    acc[k + 1] = (s - acc[k]) - y
+    acc[k] = s
+
+
+@njit(cache=True)
+def _note_collision(P, i, t, rapid, params):
+    """Record a collision of i for the TC rule and collapse detection; True if i is collapsing."""
+    if t - P[i, TLAST] < params[P_COLLAPSE_DT]:
+        rapid[i] += 1
+    else:
+        rapid[i] = 0
+    P[i, TLAST] = t
+    return rapid[i] > params[P_COLLAPSE_COUNT]
+
+
+@njit(cache=True)
+def _within_tc(P, i, t, params):
+    tc = params[P_TC]
+    return tc > 0.0 and t - P[i, TLAST] < tc
+
+
+@njit(cache=True)
+def collide_pair(i, j, t, P, ncoll, rapid, box, walls, dim, params, acc, counts, info):
+    """Smooth inelastic pair collision: u_i' = u_i - (1+e)/2 (u_ij.n) n, and the opposite for j."""
+    g = params[P_G]
+    move_to(P, i, t, g)
+    move_to(P, j, t, g)
+    dr0 = P[i, 0] - P[j, 0]
+    dr0 -= box[0] * round(dr0 / box[0])  # x is periodic in every geometry
+    dr1 = P[i, 1] - P[j, 1]
+    if not walls[1]:
+        dr1 -= box[1] * round(dr1 / box[1])
+    dr2 = 0.0
+    if dim == 3:
+        dr2 = P[i, 2] - P[j, 2]
+        if not walls[2]:
+            dr2 -= box[2] * round(dr2 / box[2])
+    d = (dr0, dr1, dr2)
+    r2 = dr0 * dr0 + dr1 * dr1 + dr2 * dr2
+    tol = 1.0 - params[P_OVERLAP_TOL]
+    if r2 < tol * tol:
+        info[0], info[1] = i, j
+        return ST_OVERLAP
+    b = 0.0
+    for a in range(dim):
+        b += d[a] * (P[i, VX + a] - P[j, VX + a])
+    if b >= 0.0:
+        return -1  # grazing contact lost to round-off: nothing to do, both are re-predicted
+    e = params[P_EN]
+    if _within_tc(P, i, t, params) or _within_tc(P, j, t, params):
+        e = 1.0  # TC model: a collision within t_c of either partner's last one is elastic
+        counts[C_TC_ELASTIC] += 1
+    # Impulse with the actual |r|^2 (not d^2): momentum conserved exactly even at a round-off overlap.
+    f = 0.5 * (1.0 + e) * b / r2
+    for a in range(dim):
+        P[i, VX + a] -= f * d[a]
+        P[j, VX + a] += f * d[a]
+        for c in range(dim):
+            acc[A_VIRIAL + 3 * a + c] += -d[a] * f * d[c]  # r_ij (x) dp_i, dp_i = -f r_ij
+    _kahan_add(acc, A_ELOSS_PAIR, 0.25 * (1.0 - e * e) * b * b / r2)
+    ncoll[i] += 1
+    ncoll[j] += 1
+    collapse_i = _note_collision(P, i, t, rapid, params)
+    collapse_j = _note_collision(P, j, t, rapid, params)
+    for a in range(dim):
+        if not (abs(P[i, VX + a]) < 1e300 and abs(P[j, VX + a]) < 1e300):
+            info[0], info[1] = i, j
+            return ST_NONFINITE
+    if collapse_i or collapse_j:
+        info[0], info[1] = i, j
+        return ST_COLLAPSE
+    return 0
+
+
+@njit(cache=True)
+def collide_wall(i, code, t, P, ncoll, rapid, box, dim, params, acc, counts, info):
+    """Wall rule: normal component -> -e_w u_n; stream-wise -> -beta_w u_x; span-wise -> -beta_span u."""
+    move_to(P, i, t, params[P_G])
+    a = code >> 1
+    side = code & 1
+    contact = 0.5 if side == 0 else box[a] - 0.5
+    if abs(P[i, X + a] - contact) > params[P_OVERLAP_TOL]:
+        info[0], info[1] = i, code
+        return ST_WALL_PENETRATION
+    vn = P[i, VX + a]
+    if (side == 0 and vn >= 0.0) or (side == 1 and vn <= 0.0):
+        return -1  # already leaving the wall (round-off): nothing to do
+    e_w, beta, beta_span = params[P_EW], params[P_BETA], params[P_BETA_SPAN]
+    if _within_tc(P, i, t, params):
+        e_w, beta, beta_span = 1.0, -1.0, -1.0  # TC model: elastic and smooth
+        counts[C_TC_ELASTIC] += 1
+    loss = 0.0
+    for c in range(dim):
+        r = e_w if c == a else (beta if c == 0 else beta_span)
+        u = P[i, VX + c]
+        P[i, VX + c] = -r * u
+        acc[A_WALL_IMPULSE + c] += -(1.0 + r) * u
+        loss += 0.5 * (1.0 - r * r) * u * u
+    _kahan_add(acc, A_ELOSS_WALL, loss)
+    ncoll[i] += 1
+    if _note_collision(P, i, t, rapid, params):
+        info[0], info[1] = i, -1
+        return ST_COLLAPSE
+    return 0

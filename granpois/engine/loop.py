@@ -1,0 +1,111 @@
+"""The event loop: pop the earliest event, check it is still valid, run it, re-predict, repeat.
+
+`advance` runs until t_stop, max_events or the pair-collision target, and never past them; stopping
+changes no state, so where a run is cut into calls (frames, checkpoints, progress) does not change
+the trajectory. Returns (status, events processed in this call).
+"""
+
+import math
+
+from numba import njit
+
+from .calendar import heap_build, heap_update
+from .cells import cell_insert, cell_remove, flat_cell
+from .codes import (A_TNOW, C_CROSS, C_EVENTS, C_LOG, C_PAIR, C_STALE, C_WALL, CROSS, EV_KIND, EV_PARTNER,
+                    EV_PCOUNT, NONE, P_G, PAIR, ST_COLLISION_LIMIT, ST_MAX_EVENTS, ST_NO_EVENTS,
+                    ST_NONFINITE, ST_PAST_EVENT, ST_REACHED, WALL)
+from .collide import collide_pair, collide_wall, move_to
+from .predict import predict
+
+
+@njit(cache=True)
+def predict_all(P, ev, ncoll, cellc, chead, cnext, box, ncell, cellw, walls, dim, params,
+                heap_key, heap_id, heap_pos, t):
+    """Predict every particle's next event at time t and build the calendar."""
+    n = P.shape[0]
+    times = heap_key.copy()
+    for i in range(n):
+        times[i] = predict(i, t, P, ev, ncoll, cellc, chead, cnext, box, ncell, cellw, walls, dim, params[P_G])
+    heap_build(heap_key, heap_id, heap_pos, times)
+
+
+@njit(cache=True)
+def _cross(i, code, t, P, image, cellc, chead, cnext, cprev, box, ncell, walls, g):
+    """Move particle i into the neighbouring cell; wrap its position across a periodic boundary."""
+    move_to(P, i, t, g)
+    a = code >> 1
+    cell_remove(i, flat_cell(cellc[i, 0], cellc[i, 1], cellc[i, 2], ncell), chead, cnext, cprev)
+    c = cellc[i, a] + (1 if code & 1 else -1)
+    if not walls[a]:
+        if c >= ncell[a]:
+            c = 0
+            P[i, a] -= box[a]
+            image[i, a] += 1
+        elif c < 0:
+            c = ncell[a] - 1
+            P[i, a] += box[a]
+            image[i, a] -= 1
+    cellc[i, a] = min(max(c, 0), ncell[a] - 1)
+    cell_insert(i, flat_cell(cellc[i, 0], cellc[i, 1], cellc[i, 2], ncell), chead, cnext, cprev)
+
+
+@njit(cache=True)
+def _log(log, counts, t, kind, i, j):
+    """Append an event to the optional log (capacity 0: no log)."""
+    k = counts[C_LOG]
+    if k < log.shape[0]:
+        log[k, 0], log[k, 1], log[k, 2], log[k, 3] = t, kind, i, j
+        counts[C_LOG] = k + 1
+
+
+@njit(cache=True)
+def advance(P, ev, ncoll, rapid, image, cellc, chead, cnext, cprev, heap_key, heap_id, heap_pos,
+            box, ncell, cellw, walls, dim, params, acc, counts, info, log, t_stop, max_events, max_pairs):
+    """Process events in time order up to t_stop / max_events / max_pairs pair collisions in total."""
+    g = params[P_G]
+    n = 0
+    while n < max_events:
+        i = heap_id[0]
+        t = heap_key[0]
+        if t > t_stop:
+            acc[A_TNOW] = t_stop
+            return ST_REACHED, n
+        if t == math.inf:
+            return ST_NO_EVENTS, n
+        if not t >= acc[A_TNOW]:  # also catches NaN
+            info[0], info[1] = i, -1
+            return (ST_NONFINITE if t != t else ST_PAST_EVENT), n
+        acc[A_TNOW] = t
+        n += 1
+        counts[C_EVENTS] += 1
+        kind = ev[i, EV_KIND]
+        j = ev[i, EV_PARTNER]
+        collided = False
+        if kind == PAIR:
+            if ncoll[j] != ev[i, EV_PCOUNT]:
+                counts[C_STALE] += 1  # the partner collided since: just predict again
+            else:
+                status = collide_pair(i, j, t, P, ncoll, rapid, box, walls, dim, params, acc, counts, info)
+                if status > 0:
+                    return status, n
+                if status == 0:
+                    collided = True
+                    counts[C_PAIR] += 1
+                    _log(log, counts, t, PAIR, i, j)
+                tj = predict(j, t, P, ev, ncoll, cellc, chead, cnext, box, ncell, cellw, walls, dim, g)
+                heap_update(heap_key, heap_id, heap_pos, j, tj)
+        elif kind == WALL:
+            status = collide_wall(i, j, t, P, ncoll, rapid, box, dim, params, acc, counts, info)
+            if status > 0:
+                return status, n
+            if status == 0:
+                counts[C_WALL] += 1
+                _log(log, counts, t, WALL, i, j)
+        elif kind == CROSS:
+            _cross(i, j, t, P, image, cellc, chead, cnext, cprev, box, ncell, walls, g)
+            counts[C_CROSS] += 1
+        ti = predict(i, t, P, ev, ncoll, cellc, chead, cnext, box, ncell, cellw, walls, dim, g)
+        heap_update(heap_key, heap_id, heap_pos, i, ti)
+        if collided and counts[C_PAIR] >= max_pairs:
+            return ST_COLLISION_LIMIT, n
+    return ST_MAX_EVENTS, n

@@ -1,0 +1,94 @@
+"""Prediction: "when is particle i's next event?" -- no side effects on the dynamics.
+
+A particle's next event is the earliest of: a collision with a particle in the 3^dim neighbouring
+cells, a wall collision (only for particles in a cell next to a wall), and leaving its cell.
+Only the particle's own event row `ev[i]` is written; the caller updates the calendar.
+"""
+
+import math
+
+from numba import njit
+
+from .codes import CROSS, EV_KIND, EV_PARTNER, EV_PCOUNT, NONE, PAIR, TLOC, VX, VY, VZ, WALL, X, Y, Z
+from .roots import linear_crossing, pair_time, parabolic_crossing, wall_time
+
+INF = math.inf
+
+
+@njit(cache=True)
+def state_at(P, i, t, g):
+    """Position and velocity of particle i at time t >= its local time (free flight, g along +x)."""
+    dt = t - P[i, TLOC]
+    vx = P[i, VX]
+    return (P[i, X] + dt * (vx + 0.5 * g * dt), P[i, Y] + dt * P[i, VY], P[i, Z] + dt * P[i, VZ],
+            vx + g * dt, P[i, VY], P[i, VZ])
+
+
+@njit(cache=True)
+def _axis_event(i, a, r, v, cellc, box, ncell, cellw, walls, g):
+    """Earliest wall or cell-crossing event of particle i along axis a: (time from now, kind, code)."""
+    c = cellc[i, a]
+    lo = c * cellw[a]
+    hi = lo + cellw[a]
+    if walls[a]:
+        best, kind, code = INF, NONE, -1
+        first, last = c == 0, c == ncell[a] - 1
+        if first or last:
+            tw, side = wall_time(r, v, 0.5 if first else -INF, box[a] - 0.5 if last else INF)
+            best, kind, code = tw, WALL, 2 * a + side
+        tc, up = linear_crossing(r, v, -INF if first else lo, INF if last else hi)
+        if tc < best:
+            best, kind, code = tc, CROSS, 2 * a + up
+        return best, kind, code
+    if a == 0 and g > 0.0:
+        tc, up = parabolic_crossing(r, v, g, lo, hi)
+    else:
+        tc, up = linear_crossing(r, v, lo, hi)
+    return tc, CROSS, 2 * a + up
+
+
+@njit(cache=True)
+def _wrap(c, n, edge, walled):
+    """Neighbour cell index along one axis and the image shift of its particles; -1 if beyond a wall."""
+    if c < 0:
+        return (-1, 0.0) if walled else (c + n, -edge)
+    if c >= n:
+        return (-1, 0.0) if walled else (c - n, edge)
+    return c, 0.0
+
+
+@njit(cache=True)
+def predict(i, t, P, ev, ncoll, cellc, chead, cnext, box, ncell, cellw, walls, dim, g):
+    """Find particle i's next event at or after time t, store it in ev[i], return its time."""
+    x, y, z, vx, vy, vz = state_at(P, i, t, g)
+    best, kind, partner = INF, NONE, -1
+    for a in range(dim):
+        r = x if a == 0 else (y if a == 1 else z)
+        v = vx if a == 0 else (vy if a == 1 else vz)
+        tau, k, code = _axis_event(i, a, r, v, cellc, box, ncell, cellw, walls, g)
+        if tau < best:
+            best, kind, partner = tau, k, code
+    best += t
+    nz = 3 if dim == 3 else 1
+    for ox in range(-1, 2):
+        cx, sx = _wrap(cellc[i, 0] + ox, ncell[0], box[0], walls[0])
+        for oy in range(-1, 2):
+            cy, sy = _wrap(cellc[i, 1] + oy, ncell[1], box[1], walls[1])
+            if cy < 0:
+                continue
+            for oz in range(nz):
+                cz, sz = (0, 0.0) if dim == 2 else _wrap(cellc[i, 2] + oz - 1, ncell[2], box[2], walls[2])
+                if cz < 0:
+                    continue
+                k = chead[cx + ncell[0] * (cy + ncell[1] * cz)]
+                while k >= 0:
+                    if k != i:
+                        xk, yk, zk, vxk, vyk, vzk = state_at(P, k, t, g)
+                        tau = pair_time(x - xk - sx, y - yk - sy, z - zk - sz, vx - vxk, vy - vyk, vz - vzk)
+                        if t + tau < best:
+                            best, kind, partner = t + tau, PAIR, k
+                    k = cnext[k]
+    ev[i, EV_KIND] = kind
+    ev[i, EV_PARTNER] = partner
+    ev[i, EV_PCOUNT] = ncoll[partner] if kind == PAIR else 0
+    return best

@@ -1,0 +1,233 @@
+"""The live engine state: struct-of-arrays the kernels read and write, and how it is first built.
+
+`System` is a plain container of numpy arrays (no jitclass): everything `advance` reads, so that a
+checkpoint of these arrays resumes bit for bit. Shapes: P (N, 8) particle table (see engine.codes),
+ev (N, 3) event rows, image (N, 3) periodic image counts, cellc (N, 3) cell coordinates; geometry
+arrays box, ncell, cellw, walls have 3 entries (the z entry unused in 2D).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from .config import Config
+from .engine import codes
+from .errors import ConfigError
+
+# Numerical guards (documented in the README): collisions deeper than OVERLAP_TOL are an error;
+# a particle with more than COLLAPSE_COUNT consecutive collisions each within COLLAPSE_DT of the
+# previous is in inelastic collapse (simulated time has stalled around it).
+OVERLAP_TOL = 1e-8
+COLLAPSE_DT = 1e-12
+COLLAPSE_COUNT = 10000
+LATTICE_GAP = 1e-6  # smallest lattice spacing is 1 + this (no contact at t = 0)
+
+ARRAYS = ("P", "ev", "ncoll", "rapid", "image", "cellc", "chead", "cnext", "cprev",
+          "heap_key", "heap_id", "heap_pos", "box", "ncell", "cellw", "walls", "params",
+          "acc", "counts", "info", "log")
+
+
+@dataclasses.dataclass
+class System:
+    """Every array the event loop touches, plus the dimension."""
+
+    dim: int
+    P: np.ndarray
+    ev: np.ndarray
+    ncoll: np.ndarray
+    rapid: np.ndarray
+    image: np.ndarray
+    cellc: np.ndarray
+    chead: np.ndarray
+    cnext: np.ndarray
+    cprev: np.ndarray
+    heap_key: np.ndarray
+    heap_id: np.ndarray
+    heap_pos: np.ndarray
+    box: np.ndarray
+    ncell: np.ndarray
+    cellw: np.ndarray
+    walls: np.ndarray
+    params: np.ndarray
+    acc: np.ndarray
+    counts: np.ndarray
+    info: np.ndarray
+    log: np.ndarray
+
+    @property
+    def n(self) -> int:
+        return self.P.shape[0]
+
+    @property
+    def t(self) -> float:
+        return float(self.acc[codes.A_TNOW])
+
+    def kernel_args(self) -> tuple:
+        """The leading arguments of engine.loop.advance, in order."""
+        return (self.P, self.ev, self.ncoll, self.rapid, self.image, self.cellc, self.chead, self.cnext,
+                self.cprev, self.heap_key, self.heap_id, self.heap_pos, self.box, self.ncell, self.cellw,
+                self.walls, self.dim, self.params, self.acc, self.counts, self.info, self.log)
+
+    def predict_args(self) -> tuple:
+        return (self.P, self.ev, self.ncoll, self.cellc, self.chead, self.cnext, self.box, self.ncell,
+                self.cellw, self.walls, self.dim, self.params, self.heap_key, self.heap_id, self.heap_pos)
+
+    # --- projections to a sample time: read-only, the stored state is not moved --------------
+    def velocities_at(self, t: float) -> np.ndarray:
+        """(N, dim) velocities at time t."""
+        v = self.P[:, codes.VX:codes.VX + self.dim].copy()
+        v[:, 0] += self.params[codes.P_G] * (t - self.P[:, codes.TLOC])
+        return v
+
+    def positions_at(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """(N, dim) positions at time t wrapped into the box, and (N, dim) image counts."""
+        dt = t - self.P[:, codes.TLOC]
+        r = self.P[:, :self.dim] + self.P[:, codes.VX:codes.VX + self.dim] * dt[:, None]
+        r[:, 0] += 0.5 * self.params[codes.P_G] * dt * dt
+        image = self.image[:, :self.dim].copy()
+        for a in range(self.dim):
+            if not self.walls[a]:
+                shift = np.floor(r[:, a] / self.box[a])
+                r[:, a] -= shift * self.box[a]
+                image[:, a] += shift.astype(np.int64)
+        return r, image
+
+    def unwrapped_positions_at(self, t: float) -> np.ndarray:
+        r, image = self.positions_at(t)
+        return r + image * self.box[:self.dim]
+
+    def kinetic_energy_at(self, t: float) -> float:
+        v = self.velocities_at(t)
+        return 0.5 * float(np.sum(v * v))
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {name: getattr(self, name) for name in ARRAYS}
+
+
+# --- building the initial state ---------------------------------------------------------------
+def _sites_per_axis(box, walls, spacing):
+    """Lattice sites per axis at the given minimum spacing (walls keep centres >= d/2 away)."""
+    counts = []
+    for edge, walled in zip(box, walls):
+        if walled:
+            span = edge - 1.0
+            counts.append(int(math.floor(span / spacing + 1e-12)) + 1 if span >= 0 else 0)
+        else:
+            counts.append(int(math.floor(edge / spacing + 1e-12)))
+    return counts
+
+
+def _axis_coords(edge, walled, m):
+    if walled:
+        return np.full(1, edge / 2) if m == 1 else np.linspace(0.5, edge - 0.5, m)
+    return (np.arange(m) + 0.5) * (edge / m)
+
+
+def lattice_positions(config: Config, rng: np.random.Generator) -> np.ndarray:
+    """N sites of the coarsest square/cubic lattice that holds N, chosen at random if it holds more."""
+    box, walls, n = config.box, config.walls, config.n_particles
+    closest = 1.0 + LATTICE_GAP
+    capacity = math.prod(_sites_per_axis(box, walls, closest))
+    if capacity < n:
+        nu_max = capacity * config.particle_volume / config.volume
+        raise ConfigError(f"nu = {config.nu}: needs N = {n}, but the {'square' if config.dim == 2 else 'cubic'} "
+                          f"lattice places at most {capacity} in this box (nu <= {nu_max:.4f})")
+    free = [edge - 1.0 if w else edge for edge, w in zip(box, walls)]
+    spacing = max(closest, (math.prod(free) / n) ** (1.0 / config.dim))
+    while math.prod(_sites_per_axis(box, walls, spacing)) < n:
+        spacing = max(closest, spacing * 0.999)
+    m = _sites_per_axis(box, walls, spacing)
+    axes = [_axis_coords(edge, w, k) for edge, w, k in zip(box, walls, m)]
+    grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, config.dim)
+    if len(grid) > n:
+        grid = grid[np.sort(rng.choice(len(grid), size=n, replace=False))]
+    return grid
+
+
+def initial_velocities(config: Config, rng: np.random.Generator, n: int) -> np.ndarray:
+    """Gaussian velocities with zero mean momentum, scaled to temperature T0 exactly."""
+    v = rng.normal(size=(n, config.dim))
+    if n > 1:
+        v -= v.mean(axis=0)
+    temp = float(np.sum(v * v)) / (n * config.dim)
+    return v * math.sqrt(config.T0 / temp) if temp > 0 else v
+
+
+def auto_cell_size(config: Config) -> float:
+    """Cell side from the density: about one particle per cell, never below d.
+
+    Dilute systems then cross few cells per free path (nu = 0.01 in 2D: lambda ~ 28 d).
+    """
+    if config.cell_size:
+        return config.cell_size
+    density = config.n_particles / config.volume
+    side = max(1.0, 0.8 * density ** (-1.0 / config.dim))
+    periodic_edges = [edge for edge, w in zip(config.box, config.walls) if not w]
+    return max(1.0, min([side] + [edge / 3.0 for edge in periodic_edges]))
+
+
+def make_params(config: Config) -> np.ndarray:
+    params = np.zeros(codes.NPARAMS, dtype=np.float64)
+    params[codes.P_G] = config.g
+    params[codes.P_EN] = config.e_n
+    params[codes.P_EW] = config.e_w
+    params[codes.P_BETA] = config.beta_w
+    params[codes.P_BETA_SPAN] = config.beta_w_span
+    params[codes.P_TC] = config.t_c
+    params[codes.P_OVERLAP_TOL] = OVERLAP_TOL
+    params[codes.P_COLLAPSE_DT] = COLLAPSE_DT
+    params[codes.P_COLLAPSE_COUNT] = COLLAPSE_COUNT
+    return params
+
+
+def from_particles(config: Config, positions: np.ndarray, velocities: np.ndarray, t0: float = 0.0,
+                   log_capacity: int = 0, cell_size: float | None = None) -> System:
+    """A ready-to-run System from given positions/velocities (tests use this for scripted cases)."""
+    from .engine.calendar import new_heap
+    from .engine.cells import build_cells, cell_grid
+    from .engine.loop import predict_all
+
+    n, dim = positions.shape
+    box = np.ones(3)
+    box[:dim] = config.box
+    walls = np.zeros(3, dtype=np.bool_)
+    walls[:dim] = config.walls
+    ncell, cellw = cell_grid(config.box, config.walls, cell_size or auto_cell_size(config))
+    P = np.zeros((n, codes.PCOLS), dtype=np.float64)
+    P[:, :dim] = positions
+    P[:, codes.VX:codes.VX + dim] = velocities
+    P[:, codes.TLOC] = t0
+    P[:, codes.TLAST] = -np.inf
+    cellc = np.zeros((n, 3), dtype=np.int64)
+    chead = np.full(int(np.prod(ncell)), -1, dtype=np.int64)
+    cnext = np.full(n, -1, dtype=np.int64)
+    cprev = np.full(n, -1, dtype=np.int64)
+    heap_key, heap_id, heap_pos = new_heap(n)
+    acc = np.zeros(codes.NACC, dtype=np.float64)
+    acc[codes.A_TNOW] = t0
+    system = System(dim=dim, P=P, ev=np.zeros((n, 3), dtype=np.int64), ncoll=np.zeros(n, dtype=np.int64),
+                    rapid=np.zeros(n, dtype=np.int64), image=np.zeros((n, 3), dtype=np.int64), cellc=cellc,
+                    chead=chead, cnext=cnext, cprev=cprev, heap_key=heap_key, heap_id=heap_id,
+                    heap_pos=heap_pos, box=box, ncell=ncell, cellw=cellw, walls=walls,
+                    params=make_params(config), acc=acc, counts=np.zeros(codes.NCOUNTS, dtype=np.int64),
+                    info=np.full(4, -1, dtype=np.int64), log=np.zeros((log_capacity, 4), dtype=np.float64))
+    build_cells(P, cellc, chead, cnext, cprev, ncell, cellw, dim)
+    predict_all(*system.predict_args(), t0)
+    return system
+
+
+def initial_system(config: Config, log_capacity: int = 0) -> System:
+    """The thesis' start: lattice positions, Gaussian velocities at T0, zero mean momentum.
+
+    Particles are stored in cell order, so neighbours are near each other in memory.
+    """
+    rng = np.random.default_rng(config.seed)
+    positions = lattice_positions(config, rng)
+    velocities = initial_velocities(config, rng, len(positions))
+    side = auto_cell_size(config)
+    cell = np.floor(positions / side).astype(np.int64)
+    order = np.lexsort(tuple(cell[:, a] for a in range(config.dim)))
+    return from_particles(config, positions[order], velocities[order], log_capacity=log_capacity)
