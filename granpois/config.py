@@ -22,6 +22,7 @@ except ModuleNotFoundError:  # pragma: no cover - Python 3.10
 
 from .errors import ConfigError
 
+RUN_CONTROL = ("t_end", "collisions_per_particle", "frame_dt", "checkpoint_dt", "checkpoint_wall_s")
 GEOMETRIES = ("channel", "plates", "duct", "periodic")
 NATURAL_DIM = {"channel": 2, "plates": 3, "duct": 3}
 
@@ -121,8 +122,9 @@ class Config:
         return tomli_w.dumps(self.to_dict())
 
     def hash(self) -> str:
-        """Short hash of the resolved config: identifies the physics of a run."""
-        canon = "\n".join(f"{k}={v!r}" for k, v in sorted(self.to_dict().items()))
+        """Short hash of the physics of a run: every key except run length and output cadences,
+        which do not change the trajectory (so `resume --until` keeps the hash)."""
+        canon = "\n".join(f"{k}={v!r}" for k, v in sorted(self.to_dict().items()) if k not in RUN_CONTROL)
         return hashlib.sha256(canon.encode()).hexdigest()[:16]
 
     def replace(self, **changes) -> "Config":
@@ -193,8 +195,9 @@ def _check_dim_and_sizes(c: dict, need) -> None:
         natural = NATURAL_DIM[geometry]
         need(c["dim"] in (0, natural), "dim", f"geometry {geometry} is {natural}D; dim applies to periodic only")
         c["dim"] = natural
-    if c["dim"] == 2:
-        need(math.isnan(c["beta_w_span"]), "beta_w_span", "applies to 3D walls only (plates, duct)")
+    if c["dim"] == 2:  # 2D walls have no span-wise component; the resolved config repeats beta_w
+        need(math.isnan(c["beta_w_span"]) or c["beta_w_span"] == c["beta_w"], "beta_w_span",
+             "applies to 3D walls only (plates, duct)")
     if math.isnan(c["beta_w_span"]):
         c["beta_w_span"] = c["beta_w"]
     # Neighbourhood search needs >= 3 cells of side >= d along every periodic axis;

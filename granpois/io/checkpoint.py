@@ -1,0 +1,77 @@
+"""checkpoint.h5: the complete engine state plus the driver's counters, written atomically.
+
+Write goes to checkpoint.h5.tmp (fsync'd), the current checkpoint becomes checkpoint.prev.h5, then
+the temporary file is renamed into place: a crash at any moment leaves a complete checkpoint.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from .. import __version__
+from ..errors import RunDirError
+from ..state import ARRAYS, System
+
+SCHEMA = "granpois-checkpoint"
+SCHEMA_VERSION = 1
+NAME = "checkpoint.h5"
+PREV = "checkpoint.prev.h5"
+
+
+def write(run_dir: Path, system: System, driver: dict) -> Path:
+    """Atomically replace run_dir/checkpoint.h5 with the current state; returns its path."""
+    final = run_dir / NAME
+    tmp = run_dir / (NAME + ".tmp")
+    with h5py.File(tmp, "w") as f:
+        f.attrs["schema"] = SCHEMA
+        f.attrs["schema_version"] = SCHEMA_VERSION
+        f.attrs["granpois_version"] = __version__
+        f.attrs["dim"] = system.dim
+        state = f.create_group("state")
+        for name, array in system.arrays().items():
+            state.create_dataset(name, data=array)
+        drv = f.create_group("driver")
+        for key, value in driver.items():
+            drv.attrs[key] = value
+        f.flush()
+        os.fsync(f.id.get_vfd_handle())
+    if final.exists():
+        os.replace(final, run_dir / PREV)
+    os.replace(tmp, final)
+    dir_fd = os.open(run_dir, os.O_RDONLY)
+    try:
+        os.fsync(dir_fd)
+    finally:
+        os.close(dir_fd)
+    return final
+
+
+def _read_one(path: Path) -> tuple[System, dict]:
+    with h5py.File(path, "r") as f:
+        if f.attrs.get("schema") != SCHEMA:
+            raise RunDirError(f"{path}: not a granpois checkpoint")
+        arrays = {name: f["state"][name][()] for name in ARRAYS}
+        driver = {key: (value.item() if isinstance(value, np.generic) else value)
+                  for key, value in f["driver"].attrs.items()}
+        dim = int(f.attrs["dim"])
+    return System(dim=dim, **arrays), driver
+
+
+def read(run_dir: Path) -> tuple[System, dict, Path]:
+    """Load the newest readable checkpoint (falling back to checkpoint.prev.h5)."""
+    errors = []
+    for name in (NAME, PREV):
+        path = run_dir / name
+        if not path.exists():
+            continue
+        try:
+            system, driver = _read_one(path)
+            return system, driver, path
+        except (OSError, KeyError) as exc:
+            errors.append(f"{path.name}: {exc}")
+    detail = "; ".join(errors) if errors else "no checkpoint.h5"
+    raise RunDirError(f"{run_dir}: no readable checkpoint ({detail})")

@@ -1,0 +1,233 @@
+"""The run driver: create or resume a run directory and advance it, writing frames and checkpoints.
+
+The engine is called in chunks of about CHUNK_WALL_S wall seconds, so progress, SIGTERM and Ctrl-C
+are handled between chunks. Stops: t_end, the pair-collision target, an engine error, or a signal
+(which checkpoints first and raises `Interrupted`). Frame k is the state projected to k*frame_dt;
+checkpoint j happens at j*checkpoint_dt and every checkpoint_wall_s seconds of wall time.
+"""
+
+from __future__ import annotations
+
+import math
+import signal
+import time
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__
+from .config import Config
+from .config import load as load_config
+from .engine import codes
+from .errors import EngineError, RunDirError
+from .progress import Progress
+
+CHUNK_WALL_S = 0.25
+EXIT_INTERRUPTED = 75  # EX_TEMPFAIL: "interrupted, resumable" -- run `granpois resume RUN_DIR`
+
+OBSERVABLES = {  # name: (shape given dim, dtype), as stored under /observables
+    "kinetic_energy": (lambda dim: (), np.float64),
+    "momentum": (lambda dim: (dim,), np.float64),
+    "pair_collisions": (lambda dim: (), np.int64),
+    "wall_collisions": (lambda dim: (), np.int64),
+    "cell_crossings": (lambda dim: (), np.int64),
+    "events": (lambda dim: (), np.int64),
+    "tc_elastic_collisions": (lambda dim: (), np.int64),
+    "energy_lost_pair": (lambda dim: (), np.float64),
+    "energy_lost_wall": (lambda dim: (), np.float64),
+    "gravity_work": (lambda dim: (), np.float64),
+    "wall_impulse": (lambda dim: (dim,), np.float64),
+    "virial": (lambda dim: (dim, dim), np.float64),
+}
+
+
+class Interrupted(Exception):
+    """SIGTERM or Ctrl-C: a checkpoint was written; the run can be resumed."""
+
+
+class Run:
+    """A run directory and its live engine state."""
+
+    def __init__(self, run_dir: Path, config: Config, system, driver: dict):
+        self.dir = Path(run_dir)
+        self.config = config
+        self.system = system
+        self.driver = driver  # next_frame, next_checkpoint, sum_x0, wall_s, finished
+        self._signal = None
+
+    # --- construction ------------------------------------------------------------------
+    @classmethod
+    def create(cls, config: Config, run_dir: Path, force: bool = False) -> "Run":
+        """Make a new run directory with the initial state, frame 0 and checkpoint 0."""
+        from .io import h5md
+        from .state import initial_system
+
+        run_dir = Path(run_dir)
+        if run_dir.exists() and any(run_dir.iterdir()) and not force:
+            raise RunDirError(f"{run_dir}: already exists; use --force to overwrite or `granpois resume {run_dir}`")
+        system = initial_system(config)  # validates the lattice before anything is written
+        run_dir.mkdir(parents=True, exist_ok=True)
+        for name in ("run.h5", "checkpoint.h5", "checkpoint.prev.h5", "log.txt"):
+            (run_dir / name).unlink(missing_ok=True)
+        (run_dir / "config.toml").write_text(config.to_toml())
+        dim = config.dim
+        h5md.create(run_dir / "run.h5", n=system.n, dim=dim, edges=config.box, walls=config.walls,
+                    observables={k: (shape(dim), dt) for k, (shape, dt) in OBSERVABLES.items()},
+                    parameters={"granpois_version": __version__, "seed": config.seed,
+                                "config_hash": config.hash(), "config_toml": config.to_toml(),
+                                "n_particles": system.n, "nu_realised": config.nu_realised,
+                                "geometry": config.geometry, "dim": dim})
+        driver = {"next_frame": 0, "next_checkpoint": 1, "wall_s": 0.0, "finished": 0,
+                  "sum_x0": float(system.unwrapped_positions_at(system.t)[:, 0].sum())}
+        run = cls(run_dir, config, system, driver)
+        run._write_frame(0.0)
+        run.driver["next_frame"] = 1
+        run._checkpoint()
+        return run
+
+    @classmethod
+    def open(cls, run_dir: Path) -> "Run":
+        """Load a run directory from its last checkpoint, dropping frames written after it."""
+        from .io import checkpoint, h5md
+
+        run_dir = Path(run_dir)
+        if not (run_dir / "config.toml").exists():
+            raise RunDirError(f"{run_dir}: not a run directory (no config.toml)")
+        config = load_config(run_dir / "config.toml")
+        system, driver, path = checkpoint.read(run_dir)
+        run = cls(run_dir, config, system, driver)
+        dropped = h5md.truncate_after(run_dir / "run.h5", system.t)
+        run.loaded_from = path
+        run.dropped_frames = dropped
+        return run
+
+    # --- output ---------------------------------------------------------------------------
+    def observables(self, t: float) -> dict:
+        s, dim = self.system, self.system.dim
+        v = s.velocities_at(t)
+        x_unwrapped = s.unwrapped_positions_at(t)[:, 0]
+        acc, counts = s.acc, s.counts
+        return {
+            "kinetic_energy": 0.5 * float(np.sum(v * v)),
+            "momentum": v.sum(axis=0),
+            "pair_collisions": counts[codes.C_PAIR],
+            "wall_collisions": counts[codes.C_WALL],
+            "cell_crossings": counts[codes.C_CROSS],
+            "events": counts[codes.C_EVENTS],
+            "tc_elastic_collisions": counts[codes.C_TC_ELASTIC],
+            "energy_lost_pair": acc[codes.A_ELOSS_PAIR],
+            "energy_lost_wall": acc[codes.A_ELOSS_WALL],
+            "gravity_work": self.config.g * (float(x_unwrapped.sum()) - self.driver["sum_x0"]),
+            "wall_impulse": acc[codes.A_WALL_IMPULSE:codes.A_WALL_IMPULSE + dim].copy(),
+            "virial": acc[codes.A_VIRIAL:codes.A_VIRIAL + 9].reshape(3, 3)[:dim, :dim].copy(),
+        }
+
+    def _write_frame(self, t: float) -> None:
+        from .io import h5md
+
+        s = self.system
+        r, image = s.positions_at(t)
+        particles = {"position": r, "velocity": s.velocities_at(t), "image": image.astype(np.int32)}
+        h5md.append_frame(self.dir / "run.h5", int(s.counts[codes.C_EVENTS]), t, particles, self.observables(t))
+
+    def _checkpoint(self) -> Path:
+        from .io import checkpoint
+
+        return checkpoint.write(self.dir, self.system, self.driver)
+
+    # --- the loop ---------------------------------------------------------------------------
+    def _on_signal(self, signum, frame):
+        self._signal = signum
+
+    def _raise_engine_error(self, status: int) -> None:
+        s = self.system
+        i, j = int(s.info[0]), int(s.info[1])
+        t = s.t
+        what = codes.STATUS_NAMES.get(status, f"status {status}")
+        if status == codes.ST_COLLAPSE:
+            msg = (f"inelastic collapse at t = {t:.12g}: particles {i} and {j} collided more than "
+                   f"{int(s.params[codes.P_COLLAPSE_COUNT])} times in a row, each within "
+                   f"{s.params[codes.P_COLLAPSE_DT]:g} of the last (t_c = {self.config.t_c:g}). Remedy: switch on "
+                   f"or raise the TC model (t_c, e.g. 1e-6), raise e_n, or lower nu.")
+        elif status == codes.ST_OVERLAP:
+            msg = f"overlap at t = {t:.12g}: particles {i} and {j} overlap beyond {s.params[codes.P_OVERLAP_TOL]:g} d"
+        elif status == codes.ST_WALL_PENETRATION:
+            msg = f"particle {i} is inside a wall (code {j}) at t = {t:.12g}"
+        else:
+            msg = f"{what} at t = {t:.12g} (particle {i}, partner {j})"
+        raise EngineError(msg + f"; last good checkpoint: {self.dir / 'checkpoint.h5'}")
+
+    def advance(self, t_end: float | None = None, quiet: bool = False) -> str:
+        """Run to t_end (default: the config's) or the collision target; returns why it stopped."""
+        from .engine.loop import advance as kernel
+
+        cfg, s, drv = self.config, self.system, self.driver
+        t_end = cfg.t_end if t_end is None else t_end
+        t_end = t_end if t_end > 0 else math.inf
+        max_pairs = int(cfg.collisions_per_particle * s.n) if cfg.collisions_per_particle > 0 else 2**62
+        chunk = 1000
+        old = {sig: signal.signal(sig, self._on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+        last_wall_ckpt = time.monotonic()
+        start_wall = time.monotonic() - drv["wall_s"]
+        reason = "t_end"
+        try:
+            with Progress(self.dir / "log.txt", s.t, t_end if math.isfinite(t_end) else 0.0, quiet) as progress:
+                progress.log(f"granpois {__version__}: {cfg.geometry} N = {s.n}, t = {s.t:.6g} -> "
+                             f"{t_end:.6g}, config hash {cfg.hash()}", echo=not quiet)
+                while s.t < t_end and s.counts[codes.C_PAIR] < max_pairs:
+                    t_frame = drv["next_frame"] * cfg.frame_dt
+                    t_ckpt = drv["next_checkpoint"] * cfg.checkpoint_dt
+                    t_stop = min(t_frame, t_ckpt, t_end)
+                    tick = time.monotonic()
+                    status, n = kernel(*s.kernel_args(), t_stop, chunk, max_pairs)
+                    elapsed = time.monotonic() - tick
+                    chunk = int(min(max(chunk * min(4.0, CHUNK_WALL_S / max(elapsed, 1e-6)), 1000), 10**8))
+                    if status >= 10:
+                        progress.log(f"engine error: {codes.STATUS_NAMES.get(status)}")
+                        self._raise_engine_error(status)
+                    if status == codes.ST_REACHED:
+                        if t_stop == t_frame:
+                            self._write_frame(t_stop)
+                            drv["next_frame"] += 1
+                        if t_stop == t_ckpt:
+                            drv["next_checkpoint"] += 1
+                            self._save(start_wall)
+                            last_wall_ckpt = time.monotonic()
+                    elif status == codes.ST_COLLISION_LIMIT:
+                        self._write_frame(s.t)
+                        reason = "collisions_per_particle"
+                    elif status == codes.ST_NO_EVENTS:
+                        reason = "no events"
+                        break
+                    if time.monotonic() - last_wall_ckpt >= cfg.checkpoint_wall_s:
+                        self._save(start_wall)
+                        last_wall_ckpt = time.monotonic()
+                    if self._signal is not None:
+                        self._save(start_wall)
+                        name = signal.Signals(self._signal).name
+                        progress.log(f"{name} at t = {s.t:.6g}: checkpoint written; continue with "
+                                     f"`granpois resume {self.dir}`")
+                        raise Interrupted(name)
+                    progress.update(s.t, int(s.counts[codes.C_EVENTS]), lambda: self.observables(s.t)["kinetic_energy"])
+                if s.t >= t_end and (drv["next_frame"] - 1) * cfg.frame_dt != s.t:
+                    self._write_frame(s.t)  # t_end is not on the frame grid: end with a frame anyway
+                drv["finished"] = 1
+                self._save(start_wall)
+                wall = drv["wall_s"]
+                progress.log(f"finished ({reason}) at t = {s.t:.6g}: {int(s.counts[codes.C_EVENTS])} events, "
+                             f"{int(s.counts[codes.C_PAIR])} pair and {int(s.counts[codes.C_WALL])} wall collisions, "
+                             f"{wall:.1f} s wall", echo=not quiet)
+        finally:
+            for sig, handler in old.items():
+                signal.signal(sig, handler)
+        return reason
+
+    def _save(self, start_wall: float) -> None:
+        self.driver["wall_s"] = time.monotonic() - start_wall
+        self._checkpoint()
+
+    def extend_to(self, t_end: float) -> None:
+        """Make t_end the run's new end (config.toml records it; the physics hash is unchanged)."""
+        self.config = self.config.replace(t_end=float(t_end))
+        (self.dir / "config.toml").write_text(self.config.to_toml())
+        self.driver["finished"] = 0
