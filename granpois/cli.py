@@ -1,6 +1,6 @@
 """The granpois command line: thin click commands; heavy imports happen inside them.
 
-Exit codes: 0 done, 1 run failed (engine error, bad run directory), 2 bad input (config, options),
+Exit codes: 0 done, 1 run failed (engine error), 2 bad input (config, options, run directory),
 75 interrupted by SIGTERM/Ctrl-C after writing a checkpoint (resume with `granpois resume RUN_DIR`).
 """
 
@@ -23,12 +23,12 @@ def _fail(message: str, code: int) -> None:
 
 def _guarded(action):
     """Run an action, turning granpois errors into one line and an exit code."""
-    from .errors import ConfigError, GranpoisError
+    from .errors import ConfigError, GranpoisError, RunDirError
     from .simulation import Interrupted
 
     try:
         return action()
-    except ConfigError as exc:
+    except (ConfigError, RunDirError) as exc:
         _fail(str(exc), EXIT_USAGE)
     except Interrupted as exc:
         click.echo(f"granpois: interrupted ({exc}); checkpoint written, exit code {EXIT_INTERRUPTED}", err=True)

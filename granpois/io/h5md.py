@@ -5,6 +5,8 @@ value shaped (frames, N, dim), /particles/all/box (dimension, boundary per axis,
 /observables/<name>/{step,time,value}, /parameters (config TOML, hash, seed, version as attributes).
 The file is opened for each write and closed again, so a killed run leaves it consistent up to the
 last complete frame; `truncate_after` drops frames newer than the checkpoint a resume starts from.
+HDF5 file locking is off for the writer: a researcher reading run.h5 during a run must not make the
+run fail to open its own file (readers may see the frame being appended as incomplete).
 """
 
 from __future__ import annotations
@@ -32,7 +34,7 @@ def _series(parent: h5py.Group, name: str, shape: tuple, dtype) -> None:
 
 def create(path: Path, *, n: int, dim: int, edges, walls, observables: dict, parameters: dict) -> None:
     """Write an empty run.h5 for n particles; `observables` maps name -> (shape, dtype)."""
-    with h5py.File(path, "w") as f:
+    with h5py.File(path, "w", locking=False) as f:
         h5md = f.create_group("h5md")
         h5md.attrs["version"] = np.array([1, 1])
         h5md.attrs["schema"] = SCHEMA
@@ -67,7 +69,7 @@ def _append(group: h5py.Group, step: int, time: float, value) -> None:
 
 def append_frame(path: Path, step: int, time: float, particles: dict, observables: dict) -> None:
     """Append one frame: particles maps position/velocity/image -> (N, dim) arrays."""
-    with h5py.File(path, "a") as f:
+    with h5py.File(path, "a", locking=False) as f:
         for name, value in particles.items():
             _append(f["particles/all"][name], step, time, value)
         for name, value in observables.items():
@@ -76,7 +78,7 @@ def append_frame(path: Path, step: int, time: float, particles: dict, observable
 
 def truncate_after(path: Path, time: float) -> int:
     """Drop frames and observable samples later than `time`; returns how many frames were dropped."""
-    with h5py.File(path, "a") as f:
+    with h5py.File(path, "a", locking=False) as f:
         dropped = 0
         groups = [f["particles/all"][name] for name in PARTICLE_GROUPS]
         groups += [f["observables"][name] for name in f["observables"]]
