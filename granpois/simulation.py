@@ -141,7 +141,9 @@ class Run:
 
     def _raise_engine_error(self, status: int) -> None:
         s = self.system
-        i, j = int(s.info[0]), int(s.info[1])
+        particle = lambda slot: int(s.pid[slot]) if slot >= 0 else -1  # noqa: E731 - original ids
+        i = particle(int(s.info[0]))
+        j = int(s.info[1]) if status == codes.ST_WALL_PENETRATION else particle(int(s.info[1]))
         t = s.t
         what = codes.STATUS_NAMES.get(status, f"status {status}")
         if status == codes.ST_COLLAPSE:

@@ -2,7 +2,7 @@
 
 `System` is a plain container of numpy arrays (no jitclass): everything `advance` reads, so that a
 checkpoint of these arrays resumes bit for bit. Shapes: P (N, 8) particle table (see engine.codes),
-ev (N, 3) event rows, image (N, 3) periodic image counts, cellc (N, 3) cell coordinates; geometry
+ev (N, 5) event rows and cand_t (N,) pair-candidate times, image (N, 3) periodic image counts, cellc (N, 3) cell coordinates; geometry
 arrays box, ncell, cellw, walls have 3 entries (the z entry unused in 2D).
 """
 
@@ -24,9 +24,11 @@ OVERLAP_TOL = 1e-8
 COLLAPSE_DT = 1e-12
 COLLAPSE_COUNT = 10000
 LATTICE_GAP = 1e-6  # smallest lattice spacing is 1 + this (no contact at t = 0)
+SORT_MIN_N = 4096  # below this the particle table fits in L2 and renumbering buys nothing
+SORT_EVENTS_PER_PARTICLE = 20
 
-ARRAYS = ("P", "ev", "ncoll", "rapid", "image", "cellc", "chead", "cnext", "cprev",
-          "heap_key", "heap_id", "heap_pos", "box", "ncell", "cellw", "walls", "params",
+ARRAYS = ("P", "ev", "cand_t", "ncoll", "rapid", "image", "cellc", "chead", "cnext", "cprev",
+          "heap_key", "heap_id", "heap_pos", "pid", "box", "ncell", "cellw", "walls", "params",
           "acc", "counts", "info", "log")
 
 
@@ -37,6 +39,7 @@ class System:
     dim: int
     P: np.ndarray
     ev: np.ndarray
+    cand_t: np.ndarray
     ncoll: np.ndarray
     rapid: np.ndarray
     image: np.ndarray
@@ -47,6 +50,7 @@ class System:
     heap_key: np.ndarray
     heap_id: np.ndarray
     heap_pos: np.ndarray
+    pid: np.ndarray
     box: np.ndarray
     ncell: np.ndarray
     cellw: np.ndarray
@@ -67,27 +71,38 @@ class System:
 
     def kernel_args(self) -> tuple:
         """The leading arguments of engine.loop.advance, in order."""
-        return (self.P, self.ev, self.ncoll, self.rapid, self.image, self.cellc, self.chead, self.cnext,
-                self.cprev, self.heap_key, self.heap_id, self.heap_pos, self.box, self.ncell, self.cellw,
+        return (self.P, self.ev, self.cand_t, self.ncoll, self.rapid, self.image, self.cellc, self.chead, self.cnext,
+                self.cprev, self.heap_key, self.heap_id, self.heap_pos, self.pid, self.box, self.ncell, self.cellw,
                 self.walls, self.dim, self.params, self.acc, self.counts, self.info, self.log)
 
     def predict_args(self) -> tuple:
-        return (self.P, self.ev, self.ncoll, self.cellc, self.chead, self.cnext, self.box, self.ncell,
+        return (self.P, self.ev, self.cand_t, self.ncoll, self.cellc, self.chead, self.cnext, self.box, self.ncell,
                 self.cellw, self.walls, self.dim, self.params, self.heap_key, self.heap_id, self.heap_pos)
 
     # --- projections to a sample time: read-only, the stored state is not moved --------------
+    # They return rows in original particle order (row k = particle k of the initial state),
+    # whatever order the engine stores them in (see engine.reorder).
+    def slot_of(self) -> np.ndarray:
+        """slot_of()[k]: where particle k is stored now."""
+        slots = np.empty_like(self.pid)
+        slots[self.pid] = np.arange(self.n)
+        return slots
+
     def velocities_at(self, t: float) -> np.ndarray:
         """(N, dim) velocities at time t."""
-        v = self.P[:, codes.VX:codes.VX + self.dim].copy()
-        v[:, 0] += self.params[codes.P_G] * (t - self.P[:, codes.TLOC])
+        P = self.P[self.slot_of()]
+        v = P[:, codes.VX:codes.VX + self.dim].copy()
+        v[:, 0] += self.params[codes.P_G] * (t - P[:, codes.TLOC])
         return v
 
     def positions_at(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """(N, dim) positions at time t wrapped into the box, and (N, dim) image counts."""
-        dt = t - self.P[:, codes.TLOC]
-        r = self.P[:, :self.dim] + self.P[:, codes.VX:codes.VX + self.dim] * dt[:, None]
+        slots = self.slot_of()
+        P = self.P[slots]
+        dt = t - P[:, codes.TLOC]
+        r = P[:, :self.dim] + P[:, codes.VX:codes.VX + self.dim] * dt[:, None]
         r[:, 0] += 0.5 * self.params[codes.P_G] * dt * dt
-        image = self.image[:, :self.dim].copy()
+        image = self.image[slots, :self.dim]
         for a in range(self.dim):
             if not self.walls[a]:
                 shift = np.floor(r[:, a] / self.box[a])
@@ -169,7 +184,12 @@ def auto_cell_size(config: Config) -> float:
     return max(1.0, min([side] + [edge / 3.0 for edge in periodic_edges]))
 
 
-def make_params(config: Config) -> np.ndarray:
+def sort_interval(n: int) -> int:
+    """Events between renumberings in cell order: off for systems that fit in cache anyway."""
+    return 0 if n < SORT_MIN_N else SORT_EVENTS_PER_PARTICLE * n
+
+
+def make_params(config: Config, n: int) -> np.ndarray:
     params = np.zeros(codes.NPARAMS, dtype=np.float64)
     params[codes.P_G] = config.g
     params[codes.P_EN] = config.e_n
@@ -180,6 +200,7 @@ def make_params(config: Config) -> np.ndarray:
     params[codes.P_OVERLAP_TOL] = OVERLAP_TOL
     params[codes.P_COLLAPSE_DT] = COLLAPSE_DT
     params[codes.P_COLLAPSE_COUNT] = COLLAPSE_COUNT
+    params[codes.P_SORT_EVERY] = sort_interval(n)
     return params
 
 
@@ -208,11 +229,13 @@ def from_particles(config: Config, positions: np.ndarray, velocities: np.ndarray
     heap_key, heap_id, heap_pos = new_heap(n)
     acc = np.zeros(codes.NACC, dtype=np.float64)
     acc[codes.A_TNOW] = t0
-    system = System(dim=dim, P=P, ev=np.zeros((n, 3), dtype=np.int64), ncoll=np.zeros(n, dtype=np.int64),
+    ev = np.zeros((n, codes.EV_COLS), dtype=np.int64)
+    ev[:, codes.EV_CPARTNER] = -1
+    system = System(dim=dim, P=P, ev=ev, cand_t=np.full(n, np.inf), ncoll=np.zeros(n, dtype=np.int64),
                     rapid=np.zeros(n, dtype=np.int64), image=np.zeros((n, 3), dtype=np.int64), cellc=cellc,
                     chead=chead, cnext=cnext, cprev=cprev, heap_key=heap_key, heap_id=heap_id,
-                    heap_pos=heap_pos, box=box, ncell=ncell, cellw=cellw, walls=walls,
-                    params=make_params(config), acc=acc, counts=np.zeros(codes.NCOUNTS, dtype=np.int64),
+                    heap_pos=heap_pos, pid=np.arange(n, dtype=np.int64), box=box, ncell=ncell, cellw=cellw, walls=walls,
+                    params=make_params(config, n), acc=acc, counts=np.zeros(codes.NCOUNTS, dtype=np.int64),
                     info=np.full(4, -1, dtype=np.int64), log=np.zeros((log_capacity, 4), dtype=np.float64))
     build_cells(P, cellc, chead, cnext, cprev, ncell, cellw, dim)
     predict_all(*system.predict_args(), t0)

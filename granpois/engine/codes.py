@@ -9,10 +9,13 @@ WALL = 1  # partner = 2*axis + side (side 0: wall at 0, side 1: wall at box[axis
 CROSS = 2  # partner = 2*axis + direction (0: down, 1: up)
 NONE = 3  # nothing will ever happen (time = inf)
 
-# --- columns of the event table ev (N, 3) int64 -------------------------------------------------
+# --- columns of the event table ev (N, 5) int64 -------------------------------------------------
 EV_KIND = 0
 EV_PARTNER = 1
 EV_PCOUNT = 2  # partner's collision counter when the event was predicted
+EV_CPARTNER = 3  # partner of the earliest pair collision found by the last scans (-1: none) ...
+EV_CPCOUNT = 4  # ... and its collision counter then; the candidate's time is cand_t[i]
+EV_COLS = 5
 
 # --- columns of the particle table P (N, 8) float64: one 64-byte row per particle ---------------
 # Hot fields of a particle share a cache line: position, velocity, local time, last-collision time.
@@ -32,7 +35,8 @@ P_TC = 5  # TC-model duration (0: off)
 P_OVERLAP_TOL = 6  # relative overlap beyond which a collision is an error
 P_COLLAPSE_DT = 7  # collisions of one particle closer than this in time count as "rapid"
 P_COLLAPSE_COUNT = 8  # this many consecutive rapid collisions of one particle = inelastic collapse
-NPARAMS = 9
+P_SORT_EVERY = 9  # events between renumberings of the particles in cell order (0: never)
+NPARAMS = 10
 
 # --- acc float64 accumulators (Kahan-compensated where they are long sums) --------------------
 A_TNOW = 0  # current simulation time
@@ -52,7 +56,8 @@ C_CROSS = 3
 C_STALE = 4
 C_TC_ELASTIC = 5  # collisions made elastic by the TC rule
 C_LOG = 6  # entries written to the event log
-NCOUNTS = 7
+C_SORT_AT = 7  # event count at which the particles are next renumbered in cell order
+NCOUNTS = 8
 
 # --- status codes returned by advance ------------------------------------------------------------
 ST_REACHED = 0  # reached t_stop

@@ -11,21 +11,23 @@ from numba import njit
 
 from .calendar import heap_build, heap_update
 from .cells import cell_insert, cell_remove, flat_cell
-from .codes import (A_TNOW, C_CROSS, C_EVENTS, C_LOG, C_PAIR, C_STALE, C_WALL, CROSS, EV_KIND, EV_PARTNER,
-                    EV_PCOUNT, NONE, P_G, PAIR, ST_COLLISION_LIMIT, ST_MAX_EVENTS, ST_NO_EVENTS,
+from .codes import (A_TNOW, C_CROSS, C_EVENTS, C_LOG, C_PAIR, C_SORT_AT, C_STALE, C_WALL, CROSS, EV_KIND, EV_PARTNER,
+                    EV_PCOUNT, NONE, P_G, P_SORT_EVERY, PAIR, ST_COLLISION_LIMIT, ST_MAX_EVENTS, ST_NO_EVENTS,
                     ST_NONFINITE, ST_PAST_EVENT, ST_REACHED, WALL)
 from .collide import collide_pair, collide_wall, move_to
 from .predict import predict
+from .reorder import reorder
 
 
 @njit(cache=True)
-def predict_all(P, ev, ncoll, cellc, chead, cnext, box, ncell, cellw, walls, dim, params,
+def predict_all(P, ev, cand_t, ncoll, cellc, chead, cnext, box, ncell, cellw, walls, dim, params,
                 heap_key, heap_id, heap_pos, t):
     """Predict every particle's next event at time t and build the calendar."""
     n = P.shape[0]
     times = heap_key.copy()
     for i in range(n):
-        times[i] = predict(i, t, P, ev, ncoll, cellc, chead, cnext, box, ncell, cellw, walls, dim, params[P_G])
+        times[i] = predict(i, t, P, ev, cand_t, ncoll, cellc, chead, cnext, box, ncell, cellw, walls, dim,
+                           params[P_G], -1)
     heap_build(heap_key, heap_id, heap_pos, times)
 
 
@@ -59,12 +61,16 @@ def _log(log, counts, t, kind, i, j):
 
 
 @njit(cache=True)
-def advance(P, ev, ncoll, rapid, image, cellc, chead, cnext, cprev, heap_key, heap_id, heap_pos,
+def advance(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, heap_key, heap_id, heap_pos, pid,
             box, ncell, cellw, walls, dim, params, acc, counts, info, log, t_stop, max_events, max_pairs):
     """Process events in time order up to t_stop / max_events / max_pairs pair collisions in total."""
     g = params[P_G]
+    sort_every = int(params[P_SORT_EVERY])
     n = 0
     while n < max_events:
+        if sort_every > 0 and counts[C_EVENTS] >= counts[C_SORT_AT]:
+            reorder(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, heap_id, heap_pos, pid, ncell)
+            counts[C_SORT_AT] = counts[C_EVENTS] + sort_every
         i = heap_id[0]
         t = heap_key[0]
         if t > t_stop:
@@ -81,6 +87,7 @@ def advance(P, ev, ncoll, rapid, image, cellc, chead, cnext, cprev, heap_key, he
         kind = ev[i, EV_KIND]
         j = ev[i, EV_PARTNER]
         collided = False
+        layer = -1
         if kind == PAIR:
             if ncoll[j] != ev[i, EV_PCOUNT]:
                 counts[C_STALE] += 1  # the partner collided since: just predict again
@@ -91,8 +98,8 @@ def advance(P, ev, ncoll, rapid, image, cellc, chead, cnext, cprev, heap_key, he
                 if status == 0:
                     collided = True
                     counts[C_PAIR] += 1
-                    _log(log, counts, t, PAIR, i, j)
-                tj = predict(j, t, P, ev, ncoll, cellc, chead, cnext, box, ncell, cellw, walls, dim, g)
+                    _log(log, counts, t, PAIR, pid[i], pid[j])
+                tj = predict(j, t, P, ev, cand_t, ncoll, cellc, chead, cnext, box, ncell, cellw, walls, dim, g, -1)
                 heap_update(heap_key, heap_id, heap_pos, j, tj)
         elif kind == WALL:
             status = collide_wall(i, j, t, P, ncoll, rapid, box, dim, params, acc, counts, info)
@@ -100,11 +107,12 @@ def advance(P, ev, ncoll, rapid, image, cellc, chead, cnext, cprev, heap_key, he
                 return status, n
             if status == 0:
                 counts[C_WALL] += 1
-                _log(log, counts, t, WALL, i, j)
+                _log(log, counts, t, WALL, pid[i], j)
         elif kind == CROSS:
             _cross(i, j, t, P, image, cellc, chead, cnext, cprev, box, ncell, walls, g)
             counts[C_CROSS] += 1
-        ti = predict(i, t, P, ev, ncoll, cellc, chead, cnext, box, ncell, cellw, walls, dim, g)
+            layer = j  # only the cells the crossing brought into i's neighbourhood need a scan
+        ti = predict(i, t, P, ev, cand_t, ncoll, cellc, chead, cnext, box, ncell, cellw, walls, dim, g, layer)
         heap_update(heap_key, heap_id, heap_pos, i, ti)
         if collided and counts[C_PAIR] >= max_pairs:
             return ST_COLLISION_LIMIT, n

@@ -9,7 +9,7 @@ import math
 
 from numba import njit
 
-from .codes import CROSS, EV_KIND, EV_PARTNER, EV_PCOUNT, NONE, PAIR, TLOC, VX, VY, VZ, WALL, X, Y, Z
+from .codes import CROSS, EV_CPARTNER, EV_CPCOUNT, EV_KIND, EV_PARTNER, EV_PCOUNT, NONE, PAIR, TLOC, VX, VY, VZ, WALL, X, Y, Z
 from .roots import linear_crossing, pair_time, parabolic_crossing, wall_time
 
 INF = math.inf
@@ -58,8 +58,55 @@ def _wrap(c, n, edge, walled):
 
 
 @njit(cache=True)
-def predict(i, t, P, ev, ncoll, cellc, chead, cnext, box, ncell, cellw, walls, dim, g):
-    """Find particle i's next event at or after time t, store it in ev[i], return its time."""
+def _scan(i, t, x, y, z, vx, vy, vz, P, cellc, chead, cnext, box, ncell, walls, dim, g, layer):
+    """Earliest pair collision of i with the particles of its neighbour cells: (time, partner).
+
+    layer = -1 scans the whole 3^dim block; layer = 2*axis + dir scans only the far layer of the block
+    that a crossing along `axis` (dir 1: up, 0: down) brought into the neighbourhood.
+    """
+    lo0, hi0, lo1, hi1, lo2, hi2 = -1, 1, -1, 1, -1, 1
+    if dim == 2:
+        lo2, hi2 = 0, 0
+    if layer >= 0:
+        o = 1 if layer & 1 else -1
+        a = layer >> 1
+        if a == 0:
+            lo0, hi0 = o, o
+        elif a == 1:
+            lo1, hi1 = o, o
+        else:
+            lo2, hi2 = o, o
+    best, partner = INF, -1
+    for ox in range(lo0, hi0 + 1):
+        cx, sx = _wrap(cellc[i, 0] + ox, ncell[0], box[0], walls[0])
+        for oy in range(lo1, hi1 + 1):
+            cy, sy = _wrap(cellc[i, 1] + oy, ncell[1], box[1], walls[1])
+            if cy < 0:
+                continue
+            for oz in range(lo2, hi2 + 1):
+                cz, sz = (0, 0.0) if dim == 2 else _wrap(cellc[i, 2] + oz, ncell[2], box[2], walls[2])
+                if cz < 0:
+                    continue
+                k = chead[cx + ncell[0] * (cy + ncell[1] * cz)]
+                while k >= 0:
+                    if k != i:
+                        xk, yk, zk, vxk, vyk, vzk = state_at(P, k, t, g)
+                        tau = pair_time(x - xk - sx, y - yk - sy, z - zk - sz, vx - vxk, vy - vyk, vz - vzk)
+                        if t + tau < best:
+                            best, partner = t + tau, k
+                    k = cnext[k]
+    return best, partner
+
+
+@njit(cache=True)
+def predict(i, t, P, ev, cand_t, ncoll, cellc, chead, cnext, box, ncell, cellw, walls, dim, g, layer):
+    """Find particle i's next event at or after time t, store it in ev[i], return its time.
+
+    The earliest pair collision found is kept as i's candidate (cand_t[i], ev[i, EV_CPARTNER]) so
+    that after a cell crossing (layer >= 0) only the cells it brought in are scanned: i's trajectory
+    has not changed, and the candidate still holds unless its partner collided since, in which case
+    the whole neighbourhood is scanned again. layer = -1: full scan (after a collision or a stale event).
+    """
     x, y, z, vx, vy, vz = state_at(P, i, t, g)
     best, kind, partner = INF, NONE, -1
     for a in range(dim):
@@ -69,25 +116,20 @@ def predict(i, t, P, ev, ncoll, cellc, chead, cnext, box, ncell, cellw, walls, d
         if tau < best:
             best, kind, partner = tau, k, code
     best += t
-    nz = 3 if dim == 3 else 1
-    for ox in range(-1, 2):
-        cx, sx = _wrap(cellc[i, 0] + ox, ncell[0], box[0], walls[0])
-        for oy in range(-1, 2):
-            cy, sy = _wrap(cellc[i, 1] + oy, ncell[1], box[1], walls[1])
-            if cy < 0:
-                continue
-            for oz in range(nz):
-                cz, sz = (0, 0.0) if dim == 2 else _wrap(cellc[i, 2] + oz - 1, ncell[2], box[2], walls[2])
-                if cz < 0:
-                    continue
-                k = chead[cx + ncell[0] * (cy + ncell[1] * cz)]
-                while k >= 0:
-                    if k != i:
-                        xk, yk, zk, vxk, vyk, vzk = state_at(P, k, t, g)
-                        tau = pair_time(x - xk - sx, y - yk - sy, z - zk - sz, vx - vxk, vy - vyk, vz - vzk)
-                        if t + tau < best:
-                            best, kind, partner = t + tau, PAIR, k
-                    k = cnext[k]
+    cp = ev[i, EV_CPARTNER]
+    if layer >= 0 and (cp < 0 or ncoll[cp] == ev[i, EV_CPCOUNT]):
+        tp, kp = _scan(i, t, x, y, z, vx, vy, vz, P, cellc, chead, cnext, box, ncell, walls, dim, g, layer)
+        if tp < cand_t[i]:
+            cand_t[i] = tp
+            ev[i, EV_CPARTNER] = kp
+            ev[i, EV_CPCOUNT] = ncoll[kp]
+    else:
+        tp, kp = _scan(i, t, x, y, z, vx, vy, vz, P, cellc, chead, cnext, box, ncell, walls, dim, g, -1)
+        cand_t[i] = tp
+        ev[i, EV_CPARTNER] = kp
+        ev[i, EV_CPCOUNT] = ncoll[kp] if kp >= 0 else 0
+    if cand_t[i] < best:
+        best, kind, partner = cand_t[i], PAIR, ev[i, EV_CPARTNER]
     ev[i, EV_KIND] = kind
     ev[i, EV_PARTNER] = partner
     ev[i, EV_PCOUNT] = ncoll[partner] if kind == PAIR else 0
