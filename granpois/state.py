@@ -171,15 +171,18 @@ def initial_velocities(config: Config, rng: np.random.Generator, n: int) -> np.n
     return v * math.sqrt(config.T0 / temp) if temp > 0 else v
 
 
-def auto_cell_size(config: Config) -> float:
-    """Cell side from the density: about one particle per cell, never below d.
+# Cell side = CELL_FACTOR[dim] * (mean spacing n^(-1/dim)), at least d. Measured (periodic elastic,
+# N = 1e4-1e5): the best side was ~3 d at nu = 0.1 and >= 9 d at nu = 0.01 in 2D, where crossings
+# dominate; d at nu = 0.15-0.4 and ~2 d at nu = 0.02 in 3D, where a 27-cell scan is dearer.
+CELL_FACTOR = {2: 1.2, 3: 0.7}
 
-    Dilute systems then cross few cells per free path (nu = 0.01 in 2D: lambda ~ 28 d).
-    """
+
+def auto_cell_size(config: Config) -> float:
+    """Cell side from the density: dilute systems then cross few cells per free path."""
     if config.cell_size:
         return config.cell_size
     density = config.n_particles / config.volume
-    side = max(1.0, 0.8 * density ** (-1.0 / config.dim))
+    side = max(1.0, CELL_FACTOR[config.dim] * density ** (-1.0 / config.dim))
     periodic_edges = [edge for edge, w in zip(config.box, config.walls) if not w]
     return max(1.0, min([side] + [edge / 3.0 for edge in periodic_edges]))
 
