@@ -38,6 +38,7 @@ OBSERVABLES = {  # name: (shape given dim, dtype), as stored under /observables
     "gravity_work": (lambda dim: (), np.float64),
     "wall_impulse": (lambda dim: (dim,), np.float64),
     "virial": (lambda dim: (dim, dim), np.float64),
+    "path_length": (lambda dim: (), np.float64),
 }
 
 
@@ -120,6 +121,7 @@ class Run:
             "gravity_work": self.config.g * (float(x_unwrapped.sum()) - self.driver["sum_x0"]),
             "wall_impulse": acc[codes.A_WALL_IMPULSE:codes.A_WALL_IMPULSE + dim].copy(),
             "virial": acc[codes.A_VIRIAL:codes.A_VIRIAL + 9].reshape(3, 3)[:dim, :dim].copy(),
+            "path_length": acc[codes.A_PATH] + s.pending_path(t),
         }
 
     def _write_frame(self, t: float) -> None:

@@ -110,6 +110,13 @@ class System:
                 image[:, a] += shift.astype(np.int64)
         return r, image
 
+    def pending_path(self, t: float) -> float:
+        """Distance travelled since each particle's last event (not yet in the path accumulator)."""
+        dt = t - self.P[:, codes.TLOC]
+        d = self.P[:, codes.VX:codes.VX + self.dim] * dt[:, None]
+        d[:, 0] += 0.5 * self.params[codes.P_G] * dt * dt
+        return float(np.sqrt((d * d).sum(axis=1)).sum())
+
     def unwrapped_positions_at(self, t: float) -> np.ndarray:
         r, image = self.positions_at(t)
         return r + image * self.box[:self.dim]

@@ -46,7 +46,8 @@ A_ELOSS_WALL = 3
 A_ELOSS_WALL_C = 4
 A_WALL_IMPULSE = 5  # 3 components: sum of momentum given to particles by walls
 A_VIRIAL = 8  # 9 components: sum over pair collisions of r_ij (x) dp_i  (row-major a, b)
-NACC = 17
+A_PATH = 17  # total distance travelled by all particles (sum of straight chords between their events)
+NACC = 18
 
 # --- counts int64 -------------------------------------------------------------------------------
 C_EVENTS = 0  # processed events of any kind (collisions, crossings, stale re-predictions)

@@ -3,18 +3,26 @@
 Each rule returns a status code (0 = fine); the loop passes errors up to Python.
 """
 
+import math
+
 from numba import njit
 
-from .codes import (A_ELOSS_PAIR, A_ELOSS_WALL, A_VIRIAL, A_WALL_IMPULSE, C_TC_ELASTIC, P_BETA,
+from .codes import (A_ELOSS_PAIR, A_PATH, A_ELOSS_WALL, A_VIRIAL, A_WALL_IMPULSE, C_TC_ELASTIC, P_BETA,
                     P_BETA_SPAN, P_COLLAPSE_COUNT, P_COLLAPSE_DT, P_EN, P_EW, P_G, P_OVERLAP_TOL, P_TC,
                     ST_COLLAPSE, ST_NONFINITE, ST_OVERLAP, ST_WALL_PENETRATION, TLAST, TLOC, VX, X)
 from .predict import state_at
 
 
 @njit(cache=True)
-def move_to(P, i, t, g):
-    """Bring particle i's stored state to time t (the delayed update)."""
+def move_to(P, i, t, g, acc):
+    """Bring particle i's stored state to time t (the delayed update); add the distance to the path sum.
+
+    The path is the chord between events; cell crossings split long parabolic flights, so the sum
+    approaches the arc length (the measured mean free path uses it).
+    """
     x, y, z, vx, vy, vz = state_at(P, i, t, g)
+    dx, dy, dz = x - P[i, 0], y - P[i, 1], z - P[i, 2]
+    acc[A_PATH] += math.sqrt(dx * dx + dy * dy + dz * dz)
     P[i, 0], P[i, 1], P[i, 2], P[i, 3], P[i, 4], P[i, 5], P[i, TLOC] = x, y, z, vx, vy, vz, t
 
 
@@ -48,8 +56,8 @@ def _within_tc(P, i, t, params):
 def collide_pair(i, j, t, P, ncoll, rapid, box, walls, dim, params, acc, counts, info):
     """Smooth inelastic pair collision: u_i' = u_i - (1+e)/2 (u_ij.n) n, and the opposite for j."""
     g = params[P_G]
-    move_to(P, i, t, g)
-    move_to(P, j, t, g)
+    move_to(P, i, t, g, acc)
+    move_to(P, j, t, g, acc)
     dr0 = P[i, 0] - P[j, 0]
     dr0 -= box[0] * round(dr0 / box[0])  # x is periodic in every geometry
     dr1 = P[i, 1] - P[j, 1]
@@ -100,7 +108,7 @@ def collide_pair(i, j, t, P, ncoll, rapid, box, walls, dim, params, acc, counts,
 @njit(cache=True)
 def collide_wall(i, code, t, P, ncoll, rapid, box, dim, params, acc, counts, info):
     """Wall rule: normal component -> -e_w u_n; stream-wise -> -beta_w u_x; span-wise -> -beta_span u."""
-    move_to(P, i, t, params[P_G])
+    move_to(P, i, t, params[P_G], acc)
     a = code >> 1
     side = code & 1
     contact = 0.5 if side == 0 else box[a] - 0.5

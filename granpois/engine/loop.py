@@ -32,9 +32,9 @@ def predict_all(P, ev, cand_t, ncoll, cellc, chead, cnext, box, ncell, cellw, wa
 
 
 @njit(cache=True)
-def _cross(i, code, t, P, image, cellc, chead, cnext, cprev, box, ncell, walls, g):
+def _cross(i, code, t, P, image, cellc, chead, cnext, cprev, box, ncell, walls, g, acc):
     """Move particle i into the neighbouring cell; wrap its position across a periodic boundary."""
-    move_to(P, i, t, g)
+    move_to(P, i, t, g, acc)
     a = code >> 1
     cell_remove(i, flat_cell(cellc[i, 0], cellc[i, 1], cellc[i, 2], ncell), chead, cnext, cprev)
     c = cellc[i, a] + (1 if code & 1 else -1)
@@ -109,7 +109,7 @@ def advance(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, heap
                 counts[C_WALL] += 1
                 _log(log, counts, t, WALL, pid[i], j)
         elif kind == CROSS:
-            _cross(i, j, t, P, image, cellc, chead, cnext, cprev, box, ncell, walls, g)
+            _cross(i, j, t, P, image, cellc, chead, cnext, cprev, box, ncell, walls, g, acc)
             counts[C_CROSS] += 1
             layer = j  # only the cells the crossing brought into i's neighbourhood need a scan
         ti = predict(i, t, P, ev, cand_t, ncoll, cellc, chead, cnext, box, ncell, cellw, walls, dim, g, layer)
