@@ -33,6 +33,7 @@ bench: $(STAMP)
 
 clean-cache:
 	find granpois -name '*.nbi' -delete -o -name '*.nbc' -delete
+	rm -rf granpois/engine/__pycache__/engine-*
 
 clean: clean-cache
 	rm -rf $(VENV) .pytest_cache
