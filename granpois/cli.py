@@ -92,3 +92,81 @@ def resume(run_dir, until, quiet):
         click.echo(f"run directory: {run_dir}")
 
     _guarded(action)
+
+
+def _command_line(ctx: click.Context, run_dir: Path) -> str:
+    """`granpois bin RUN_DIR` with the options given on the command line (defaults left out)."""
+    import shlex
+
+    parts = ["granpois", ctx.info_name, str(run_dir)]
+    for param in ctx.command.params:
+        if param.name == "run_dir" or ctx.get_parameter_source(param.name) != click.core.ParameterSource.COMMANDLINE:
+            continue
+        value = ctx.params[param.name]
+        flag = max(param.opts, key=len)
+        parts += [flag] if isinstance(value, bool) else [flag, str(value)]
+    return shlex.join(parts)
+
+
+@main.command("bin")
+@click.argument("run_dir", type=click.Path(file_okay=False, path_type=Path))
+@click.option("--bins", metavar="N|NY,NZ", help="Bins across the walls (NY,NZ: a y-z grid in the duct); default: "
+              "width between d and 2d (thesis eq. 2.22); periodic: one bin.")
+@click.option("--from", "t_from", type=float, metavar="T0", help="Window start (default: the end of the transient "
+              "detected from E(t)).")
+@click.option("--to", "t_to", type=float, metavar="T1", help="Window end (default: the last frame).")
+@click.option("--fluct", type=click.Choice(["mean", "instant"]), default="mean", show_default=True,
+              help="Fluctuations about the time-averaged bin mean, or the instantaneous one (eq. 2.23).")
+@click.option("--average", type=click.Choice(["weighted", "literal"]), default="weighted", show_default=True,
+              help="Density-weighted averages over all samples, or time averages of per-frame bin means (eqs. 2.24-2.25).")
+@click.option("--smooth", type=int, default=1, show_default=True, metavar="N",
+              help="Running average over N bins (eqs. 3.4, 4.7); 1 = none.")
+@click.option("--wall-fit", type=int, default=5, show_default=True, metavar="K",
+              help="Bins from each wall in the quadratic fit of the wall gradients dU/dy, dT/dy.")
+@click.option("--block", type=int, metavar="FRAMES", help="Frames per block for the error bars (default: automatic).")
+@click.option("--quiet", "-q", is_flag=True, help="Print only warnings and errors.")
+def bin_(run_dir, bins, t_from, t_to, fluct, average, smooth, wall_fit, block, quiet):
+    """Mean fields per bin, flow rate, Knudsen number, slip and wall temperature, with error bars.
+
+    Writes fields.csv, energy.csv and summary.toml into RUN_DIR (replacing those of an earlier bin).
+    """
+    command = _command_line(click.get_current_context(), run_dir)
+
+    def action():
+        from .analysis import profiles
+        from .errors import ConfigError
+
+        counts = None
+        if bins is not None:
+            try:
+                counts = tuple(int(b) for b in bins.split(","))
+            except ValueError:
+                raise ConfigError(f"--bins {bins!r}: expected N or NY,NZ (integers)") from None
+        opts = profiles.BinOptions(bins=counts, t_from=t_from, t_to=t_to, fluct=fluct, average=average,
+                                   smooth=smooth, wall_fit=wall_fit, block=block)
+        result = profiles.compute(run_dir, opts)
+        say = (lambda text: None) if quiet else (lambda text: click.echo(text, err=True))
+        w, b = result.window, result.block
+        say(f"window: t = {w['t_from']:.6g} .. {w['t_to']:.6g} ({w['frames']} frames; {w['chosen']}: {w['rule']})")
+        g = result.grid
+        where = " x ".join(f"{n} along {a}" for n, a in zip(g.shape, g.names)) if g.axes else "1 (the whole box)"
+        say(f"bins: {where}; fluct {fluct}, average {average}, smooth {smooth}; error bars from {b['n_blocks']} "
+            f"blocks of {b['frames']} frames (t = {b['time']:.4g})")
+        for text in result.notes:
+            say(f"note: {text}")
+        for text in result.warnings:
+            click.echo(f"granpois bin: warning: {text}", err=True)
+        previous = profiles.previous_bin(run_dir)
+        paths = profiles.write(result, command)
+        if previous:
+            click.echo(f"granpois bin: replaced {previous}", err=True)
+        v, e = result.whole, result.whole_err
+        pm = lambda k: f"{v[k]:.4g} +- {e[k]:.2g}"  # noqa: E731
+        say(f"Q = {pm('Q')}; Kn = {v['Kn_enskog_mean']:.4g} (Enskog, mean nu), {pm('Kn_enskog_centre')} (Enskog, "
+            f"centre nu), {pm('Kn_peculiar')} (measured: peculiar speed x free time)")
+        for side in [k.split(".")[0] for k in v if k.endswith("_walls.U_w")]:
+            say(f"walls {side[0]}: U_w = {pm(side + '.U_w')}, T_w = {pm(side + '.T_w')}, dU/dn = "
+                f"{pm(side + '.dUx_dn')}, dT/dn = {pm(side + '.dT_dn')}")
+        click.echo(f"wrote {', '.join(p.name for p in paths)} in {run_dir}")
+
+    _guarded(action)
