@@ -134,9 +134,9 @@ def _sites_per_axis(box, walls, spacing):
     """Lattice sites per axis at the given minimum spacing (walls keep centres >= d/2 away)."""
     counts = []
     for edge, walled in zip(box, walls):
-        if walled:
+        if walled:  # sites at the centres of m equal slabs of [d/2, W - d/2]: no one touches a wall
             span = edge - 1.0
-            counts.append(int(math.floor(span / spacing + 1e-12)) + 1 if span >= 0 else 0)
+            counts.append(max(1, int(math.floor(span / spacing + 1e-12))) if span > 0 else 0)
         else:
             counts.append(int(math.floor(edge / spacing + 1e-12)))
     return counts
@@ -144,7 +144,7 @@ def _sites_per_axis(box, walls, spacing):
 
 def _axis_coords(edge, walled, m):
     if walled:
-        return np.full(1, edge / 2) if m == 1 else np.linspace(0.5, edge - 0.5, m)
+        return 0.5 + (np.arange(m) + 0.5) * ((edge - 1.0) / m)
     return (np.arange(m) + 0.5) * (edge / m)
 
 

@@ -25,10 +25,13 @@ def project(system, t: float) -> tuple[np.ndarray, np.ndarray]:
     """Every particle's free flight from its local time to t: (r, v), both (N, dim); r not wrapped.
 
     r = r0 + v0 dt + g dt^2/2 x, v = v0 + g dt x, dt = t - tloc (read straight from the P table).
+    Rows are in original particle order (row k = particle k of the initial state, the ids of the
+    event log), whatever order the engine stores them in (slot s holds particle pid[s]).
     """
     dim = system.dim
     g = float(system.params[codes.P_G])
-    P = system.P
+    P = np.empty_like(system.P)
+    P[system.pid] = system.P
     dt = t - P[:, codes.TLOC]
     r = P[:, :dim] + P[:, codes.VX:codes.VX + dim] * dt[:, None]
     v = P[:, codes.VX:codes.VX + dim].copy()

@@ -106,13 +106,32 @@ def collide_pair(i, j, t, P, ncoll, rapid, box, walls, dim, params, acc, counts,
 
 
 @njit(cache=True)
-def collide_wall(i, code, t, P, ncoll, rapid, box, dim, params, acc, counts, info):
-    """Wall rule: normal component -> -e_w u_n; stream-wise -> -beta_w u_x; span-wise -> -beta_span u."""
+def _corner_side(P, i, c, box, walls, tol):
+    """-1 if particle i also touches a wall across axis c (a duct corner): 0 lower, 1 upper wall."""
+    if not walls[c]:
+        return -1
+    if abs(P[i, X + c] - 0.5) <= tol:
+        return 0
+    if abs(P[i, X + c] - (box[c] - 0.5)) <= tol:
+        return 1
+    return -1
+
+
+@njit(cache=True)
+def collide_wall(i, code, t, P, ncoll, rapid, box, walls, dim, params, acc, counts, info):
+    """Wall rule: normal component -> -e_w u_n; stream-wise -> -beta_w u_x; span-wise -> -beta_span u.
+
+    In a duct corner (touching the other wall too, within the overlap tolerance) the span-wise
+    component is the other wall's normal: it is reflected away from that wall with e_w instead.
+    Otherwise, with beta_span > 0, the rule would send the particle back into the other wall, and
+    that wall back into this one, at zero time, for ever.
+    """
     move_to(P, i, t, params[P_G], acc)
     a = code >> 1
     side = code & 1
+    tol = params[P_OVERLAP_TOL]
     contact = 0.5 if side == 0 else box[a] - 0.5
-    if abs(P[i, X + a] - contact) > params[P_OVERLAP_TOL]:
+    if abs(P[i, X + a] - contact) > tol:
         info[0], info[1] = i, code
         return ST_WALL_PENETRATION
     vn = P[i, VX + a]
@@ -124,10 +143,15 @@ def collide_wall(i, code, t, P, ncoll, rapid, box, dim, params, acc, counts, inf
         counts[C_TC_ELASTIC] += 1
     loss = 0.0
     for c in range(dim):
-        r = e_w if c == a else (beta if c == 0 else beta_span)
         u = P[i, VX + c]
-        P[i, VX + c] = -r * u
-        acc[A_WALL_IMPULSE + c] += -(1.0 + r) * u
+        r = e_w if c == a else (beta if c == 0 else beta_span)
+        new = -r * u
+        corner = -1 if c == a or c == 0 else _corner_side(P, i, c, box, walls, tol)
+        if corner >= 0:
+            r = e_w
+            new = e_w * abs(u) if corner == 0 else -e_w * abs(u)  # away from the other wall
+        P[i, VX + c] = new
+        acc[A_WALL_IMPULSE + c] += new - u
         loss += 0.5 * (1.0 - r * r) * u * u
     _kahan_add(acc, A_ELOSS_WALL, loss)
     ncoll[i] += 1

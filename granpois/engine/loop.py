@@ -102,7 +102,7 @@ def advance(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, heap
                 tj = predict(j, t, P, ev, cand_t, ncoll, cellc, chead, cnext, box, ncell, cellw, walls, dim, g, -1)
                 heap_update(heap_key, heap_id, heap_pos, j, tj)
         elif kind == WALL:
-            status = collide_wall(i, j, t, P, ncoll, rapid, box, dim, params, acc, counts, info)
+            status = collide_wall(i, j, t, P, ncoll, rapid, box, walls, dim, params, acc, counts, info)
             if status > 0:
                 return status, n
             if status == 0:
