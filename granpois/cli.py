@@ -170,3 +170,13 @@ def bin_(run_dir, bins, t_from, t_to, fluct, average, smooth, wall_fit, block, q
         click.echo(f"wrote {', '.join(p.name for p in paths)} in {run_dir}")
 
     _guarded(action)
+
+
+def _register_analysis_commands() -> None:
+    """Commands defined in their own modules (each imports only click at top level)."""
+    from .cli_spectrum import spectrum
+
+    main.add_command(spectrum)
+
+
+_register_analysis_commands()
