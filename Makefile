@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test test-slow bench install clean clean-cache
+.PHONY: demo test test-slow validate bench install clean clean-cache
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -26,6 +26,10 @@ test: $(STAMP)
 ## test-slow: the long physics runs only
 test-slow: $(STAMP)
 	$(BIN)/python -m pytest -q -m slow
+
+## validate: every physics check against theory; writes docs/VALIDATION.md (about 10-30 minutes)
+validate: $(STAMP)
+	$(BIN)/granpois validate --report docs/VALIDATION.md
 
 ## bench: events per second on the benchmark cases, with JIT compile times
 bench: $(STAMP)

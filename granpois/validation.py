@@ -1,0 +1,394 @@
+"""Validation checks: the engine against exact identities and kinetic theory.
+
+Each check runs a short simulation sized to reach its tolerance and returns a `Check` with the case,
+the run length, the measured value and its statistical error, the expected value, the tolerance and
+why it is that size. Theory and numbers: ../shared/reference/validation-anchors.md (§ numbers below).
+`granpois validate` runs them and writes docs/VALIDATION.md; tests/test_validate.py runs them too
+(the quick ones in `make test`, all of them with `-m validate`).
+
+The pass rule for statistical checks is |measured - expected| <= tolerance, where the tolerance is the
+theory's own uncertainty combined with 3 standard errors of the measurement: a correct engine fails a
+check about 0.3 % of the time, a wrong one fails whenever its error exceeds the stated size.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from typing import Callable
+
+import numpy as np
+
+from .config import from_dict
+from .engine import codes
+from .state import System, initial_system
+
+
+@dataclasses.dataclass
+class Check:
+    name: str
+    case: str
+    run: str
+    measured: float
+    error: float
+    expected: float
+    tolerance: float
+    why: str
+    passed: bool = False
+    wall_s: float = 0.0
+
+    def judge(self) -> "Check":
+        self.passed = bool(abs(self.measured - self.expected) <= self.tolerance)
+        return self
+
+
+CHECKS: dict[str, tuple[Callable[[], Check], bool]] = {}  # name -> (function, quick enough for `make test`)
+
+
+def check(quick: bool):
+    def register(fn):
+        CHECKS[fn.__name__.removeprefix("check_")] = (fn, quick)
+        return fn
+
+    return register
+
+
+# --- running the engine directly (no run directory needed) -----------------------------------
+def _advance(s: System, t_stop: float = math.inf, pairs: int | None = None, max_events: int = 10**12) -> int:
+    from .engine.loop import advance
+
+    target = 2**62 if pairs is None else int(s.counts[codes.C_PAIR]) + int(pairs)
+    status, n = advance(*s.kernel_args(), t_stop, max_events, target)
+    if status >= 10:
+        raise RuntimeError(f"engine status {codes.STATUS_NAMES.get(status, status)} at t = {s.t}")
+    return status
+
+
+def _box_edge(n: int, nu: float, dim: int) -> float:
+    return (n * (math.pi / 4 if dim == 2 else math.pi / 6) / nu) ** (1.0 / dim)
+
+
+def _periodic(dim: int, n: int, nu: float, e_n: float = 1.0, seed: int = 1, **extra) -> System:
+    keys = dict(geometry="periodic", dim=dim, nu=nu, e_n=e_n, g=0.0, W_d=_box_edge(n, nu, dim), L_W=1.0,
+                D_W=1.0, t_c=0.0, seed=seed, **extra)
+    return initial_system(from_dict(keys))
+
+
+def _temperature(s: System) -> float:
+    v = s.velocities_at(s.t)
+    c = v - v.mean(axis=0)
+    return float((c * c).sum()) / (s.dim * (s.n - 1))
+
+
+def contact_value(nu: float, dim: int) -> float:
+    """g(d): Henderson for disks, Carnahan-Starling for spheres (anchors §1.2)."""
+    return (1 - 7 * nu / 16) / (1 - nu) ** 2 if dim == 2 else (1 - nu / 2) / (1 - nu) ** 3
+
+
+def enskog_frequency(nu: float, dim: int, T: float) -> float:
+    """Collisions per particle per unit time (anchors §1.1): 8 nu g sqrt(T/pi) (2D), 24 nu g sqrt(T/pi) (3D)."""
+    return (8.0 if dim == 2 else 24.0) * nu * contact_value(nu, dim) * math.sqrt(T / math.pi)
+
+
+# --- exact ledgers (anchors §0) --------------------------------------------------------------
+LEDGER_CASES = {
+    "channel": dict(geometry="channel", nu=0.2, W_d=20.0, L_W=1.5),
+    "plates": dict(geometry="plates", nu=0.15, W_d=10.0, L_W=1.5, D_W=1.0),
+    "duct": dict(geometry="duct", nu=0.15, W_d=10.0, L_W=1.5, D_W=0.8),
+    "periodic2d": dict(geometry="periodic", dim=2, nu=0.2, W_d=20.0, L_W=1.5),
+    "periodic3d": dict(geometry="periodic", dim=3, nu=0.15, W_d=10.0, L_W=1.5, D_W=1.0),
+}
+
+
+def _ledger_run(keys: dict, collisions_per_particle: float) -> tuple[float, float]:
+    """Relative closure of the energy and momentum ledgers after the run."""
+    s = initial_system(from_dict(keys))
+    g = s.params[codes.P_G]
+    e0, p0 = s.kinetic_energy_at(0.0), s.velocities_at(0.0).sum(axis=0)
+    x0 = s.unwrapped_positions_at(0.0)[:, 0].sum()
+    # A periodic box with gravity free-falls and cools: collisions dry up while crossings pile up,
+    # so the run is also capped in events.
+    _advance(s, pairs=int(collisions_per_particle * s.n), max_events=2 * 10**6)
+    t = s.t
+    e, p = s.kinetic_energy_at(t), s.velocities_at(t).sum(axis=0)
+    work = g * (s.unwrapped_positions_at(t)[:, 0].sum() - x0)
+    lost = s.acc[codes.A_ELOSS_PAIR] + s.acc[codes.A_ELOSS_WALL]
+    energy = abs(e - e0 - work + lost) / max(e, e0, abs(work))
+    expected_p = p0 + s.acc[codes.A_WALL_IMPULSE:codes.A_WALL_IMPULSE + s.dim]
+    expected_p[0] += s.n * g * t
+    momentum = float(np.max(np.abs(p - expected_p))) / max(1.0, float(np.max(np.abs(p))), s.n * g * t)
+    return energy, momentum
+
+
+@check(quick=True)
+def check_ledgers() -> Check:
+    """Energy and momentum ledgers in every geometry, with gravity and dissipation, and without."""
+    worst, runs = 0.0, 0
+    for name, keys in LEDGER_CASES.items():
+        for physics in (dict(e_n=0.8, e_w=0.9, beta_w=0.3, g=1.0), dict(e_n=1.0, e_w=1.0, beta_w=-1.0, g=0.0),
+                        dict(e_n=1.0, e_w=1.0, beta_w=1.0, g=1.0)):
+            if name.startswith("periodic"):
+                physics = {k: v for k, v in physics.items() if k not in ("e_w", "beta_w")}
+            energy, momentum = _ledger_run({**keys, **physics, "t_c": 0.0}, 200.0)
+            worst = max(worst, energy, momentum)
+            runs += 1
+    return Check("ledgers", f"{runs} runs: 5 geometries x (dissipative+gravity, elastic smooth g=0, elastic rough+gravity)",
+                 "200 collisions per particle or 2e6 events each", worst, 0.0, 0.0, 1e-10,
+                 "double precision round-off over ~1e5 collisions: a missed or double-counted loss or impulse "
+                 "shows at 1e-3 or above").judge()
+
+
+# --- equilibrium (anchors §1) ----------------------------------------------------------------
+def _equilibrium(dim: int, nu: float, n: int, equil: float, measure: float, blocks: int = 10):
+    """Measured collision frequency, pressure and their g(d) in an elastic periodic box."""
+    s = _periodic(dim, n, nu)
+    _advance(s, pairs=int(equil * n / 2))
+    T = _temperature(s)
+    V = float(np.prod(s.box[:dim]))
+    omegas, pressures = [], []
+    for _ in range(blocks):
+        t0, c0 = s.t, int(s.counts[codes.C_PAIR])
+        vir0 = s.acc[codes.A_VIRIAL:codes.A_VIRIAL + 9].reshape(3, 3)[:dim, :dim].trace()
+        _advance(s, pairs=int(measure * n / 2 / blocks))
+        dt = s.t - t0
+        omegas.append(2.0 * (int(s.counts[codes.C_PAIR]) - c0) / (n * dt))
+        vir = s.acc[codes.A_VIRIAL:codes.A_VIRIAL + 9].reshape(3, 3)[:dim, :dim].trace() - vir0
+        pressures.append(((n - 1) * T + vir / (dim * dt)) / V)
+    omega, d_omega = float(np.mean(omegas)), float(np.std(omegas, ddof=1) / math.sqrt(blocks))
+    p, d_p = float(np.mean(pressures)), float(np.std(pressures, ddof=1) / math.sqrt(blocks))
+    return s, T, omega, d_omega, p, d_p
+
+
+def _frequency_check(dim: int, nu: float, n: int) -> Check:
+    s, T, omega, d_omega, _, _ = _equilibrium(dim, nu, n, 50.0, 500.0)
+    expected = enskog_frequency(nu, dim, T)
+    law = "Henderson" if dim == 2 else "Carnahan-Starling"
+    return Check(f"collision_frequency_{dim}d_nu{nu}", f"{dim}D periodic, elastic, g = 0, N = {n}, nu = {nu}",
+                 "50 + 500 collisions per particle", omega / expected, d_omega / expected, 1.0,
+                 math.hypot(0.005, 3 * d_omega / expected),
+                 f"Enskog frequency with the {law} g(d) (anchors §1.1): the contact-value law is good to ~0.3 % at "
+                 "nu <= 0.3, O(1/N) finite-size effects ~0.1 %, +3 standard errors").judge()
+
+
+for _dim, _n in ((2, 1000), (3, 2000)):
+    for _nu in (0.01, 0.15, 0.3):
+        def _make(dim=_dim, nu=_nu, n=_n):
+            return _frequency_check(dim, nu, n)
+        _make.__name__ = f"check_collision_frequency_{_dim}d_nu{_nu}"
+        check(quick=(_nu == 0.15))(_make)
+
+
+def _pressure_check(dim: int, nu: float, n: int) -> Check:
+    s, T, omega, d_omega, p, d_p = _equilibrium(dim, nu, n, 50.0, 500.0)
+    density = n / float(np.prod(s.box[:dim]))
+    g_p = (p / (density * T) - 1.0) / (2 ** (dim - 1) * nu)
+    g_omega = omega / (2 ** (dim - 1) * density * math.sqrt(math.pi * T))
+    # The identity g_omega = g_P holds realisation by realisation up to the correlation of the two
+    # estimators (both come from the same collisions), so their ratio scatters far less than either.
+    return Check(f"virial_identity_{dim}d_nu{nu}", f"{dim}D periodic, elastic, N = {n}, nu = {nu}",
+                 "50 + 500 collisions per particle", g_p / g_omega, d_p / p, 1.0, max(0.003, 3 * d_p / p),
+                 "exact identity g_omega = g_P (anchors §1.3): the mean virial per collision is d sqrt(pi m T) "
+                 "whatever g(d); 0.3 % as suggested, or 3 standard errors of P if larger").judge()
+
+
+@check(quick=True)
+def check_virial_identity_2d() -> Check:
+    return _pressure_check(2, 0.3, 1000)
+
+
+@check(quick=False)
+def check_virial_identity_3d() -> Check:
+    return _pressure_check(3, 0.3, 2000)
+
+
+def _pressure_eos_check(dim: int, nu: float, n: int) -> Check:
+    s, T, omega, d_omega, p, d_p = _equilibrium(dim, nu, n, 50.0, 500.0)
+    density = n / float(np.prod(s.box[:dim]))
+    expected = 1.0 + 2 ** (dim - 1) * nu * contact_value(nu, dim)
+    measured = p / (density * T)
+    return Check(f"pressure_{dim}d_nu{nu}", f"{dim}D periodic, elastic, N = {n}, nu = {nu}",
+                 "50 + 500 collisions per particle", measured / expected, (d_p / p), 1.0,
+                 math.hypot(0.005, 3 * d_p / p),
+                 "virial pressure against the Henderson / Carnahan-Starling equation of state (anchors §1.3): "
+                 "0.5 % for the EoS and finite N, +3 standard errors").judge()
+
+
+@check(quick=False)
+def check_pressure_2d() -> Check:
+    return _pressure_eos_check(2, 0.3, 1000)
+
+
+@check(quick=False)
+def check_pressure_3d() -> Check:
+    return _pressure_eos_check(3, 0.3, 2000)
+
+
+def _kurtosis_check(dim: int, n: int, snapshots: int) -> Check:
+    s = _periodic(dim, n, 0.15)
+    _advance(s, pairs=20 * n)
+    samples = []
+    for _ in range(snapshots):
+        _advance(s, pairs=n)  # one collision per particle between snapshots: nearly independent
+        v = s.velocities_at(s.t)
+        samples.append(v - v.mean(axis=0))
+    c = np.concatenate(samples)
+    c2 = (c * c).sum(axis=1)
+    kurt = float(np.mean(c2 * c2) / np.mean(c2) ** 2)
+    expected = (dim + 2) / dim
+    sigma = (2.24 if dim == 2 else 1.79) / math.sqrt(len(c2)) * expected  # anchors §1.6 E3, sigma of a2
+    return Check(f"maxwell_kurtosis_{dim}d", f"{dim}D periodic, elastic, N = {n}, nu = 0.15",
+                 f"{snapshots} snapshots, 1 collision per particle apart", kurt, sigma, expected, 3 * sigma,
+                 "<c^4>/<c^2>^2 = (D+2)/D for a Maxwellian (anchors §1.6 E3); 3 standard errors").judge()
+
+
+@check(quick=True)
+def check_maxwell_kurtosis_2d() -> Check:
+    return _kurtosis_check(2, 1000, 200)
+
+
+@check(quick=False)
+def check_maxwell_kurtosis_3d() -> Check:
+    return _kurtosis_check(3, 2000, 200)
+
+
+@check(quick=False)
+def check_wall_contact() -> Check:
+    """Elastic smooth walls, g = 0: the pressure on the walls equals the bulk pressure at the centre."""
+    keys = dict(geometry="channel", nu=0.15, W_d=60.0, L_W=1.0, e_n=1.0, e_w=1.0, beta_w=-1.0, g=0.0, t_c=0.0)
+    s = initial_system(from_dict(keys))
+    n, L, W = s.n, s.box[0], s.box[1]
+    _advance(s, pairs=50 * n)
+    T = _temperature(s)
+    blocks, p_wall, nu_centre = 10, [], []
+    for _ in range(blocks):
+        t0, hits0 = s.t, int(s.counts[codes.C_WALL])
+        centre = 0
+        for _ in range(20):  # the central density, from snapshots through the block
+            _advance(s, pairs=int(2.5 * n))
+            y = s.positions_at(s.t)[0][:, 1]
+            centre += int(np.count_nonzero(np.abs(y - W / 2) < W / 4))
+        nu_centre.append(centre / 20 / (L * W / 2) * math.pi / 4)
+        # Each elastic hit gives the wall 2|v_y|; at equilibrium the flux-weighted mean of 2|v_y| is
+        # sqrt(2 pi T), so the pressure on the two walls (length L each) is rate sqrt(2 pi T) / (2 L).
+        p_wall.append((int(s.counts[codes.C_WALL]) - hits0) / (s.t - t0) * math.sqrt(2 * math.pi * T) / (2 * L))
+    nu_c = float(np.mean(nu_centre))
+    p_bulk = nu_c / (math.pi / 4) * T * (1 + 2 * nu_c * contact_value(nu_c, 2))  # Henderson EoS
+    d_nu = float(np.std(nu_centre, ddof=1) / math.sqrt(blocks))
+    dp_dnu = (p_bulk / nu_c) * 1.6  # d ln P / d ln nu ~ 1.6 at nu = 0.15 (Henderson)
+    ratio = float(np.mean(p_wall)) / p_bulk
+    err = math.hypot(float(np.std(p_wall, ddof=1) / math.sqrt(blocks)) / float(np.mean(p_wall)), dp_dnu * d_nu / p_bulk)
+    return Check("wall_contact", f"2D channel, elastic smooth walls, g = 0, N = {n}, nu = 0.15, W = 60",
+                 "50 + 500 collisions per particle", ratio, err, 1.0, math.hypot(0.01, 3 * err),
+                 "hard-wall contact theorem (anchors §0, E4): the wall pressure from the hit rate equals the bulk "
+                 "pressure, here the Henderson EoS at the measured central density; 1 % for the EoS and the "
+                 "Maxwellian flux factor, +3 standard errors").judge()
+
+
+# --- homogeneous cooling (anchors §2) --------------------------------------------------------
+def sonine_a2(e: float, dim: int) -> float:
+    """First Sonine coefficient of the HCS (van Noije & Ernst; anchors §2.2)."""
+    return 16 * (1 - e) * (1 - 2 * e * e) / (9 + 24 * dim - e * (41 - 8 * dim) + 30 * e * e * (1 - e))
+
+
+def kappa_tau(e: float, dim: int) -> float:
+    """-d ln T / d tau with tau = collisions per particle (anchors §2.1), with the Sonine corrections."""
+    a2 = sonine_a2(e, dim)
+    return (1 - e * e) / dim * (1 + 3 * a2 / 16) / (1 - a2 / 16)
+
+
+def _haff_check(dim: int, n: int, nu: float, e: float, replicas: int, tau_lo: float, tau_hi: float) -> Check:
+    slopes = []
+    for seed in range(1, replicas + 1):
+        s = _periodic(dim, n, nu, e_n=e, seed=seed)
+        taus, logT = [], []
+        step = 1.0
+        tau = 0.0
+        while tau < tau_hi:
+            _advance(s, pairs=int(step * s.n / 2))
+            tau = 2 * int(s.counts[codes.C_PAIR]) / s.n
+            if tau >= tau_lo:
+                taus.append(tau)
+                logT.append(math.log(_temperature(s)))
+        slopes.append(-np.polyfit(taus, logT, 1)[0])
+    measured = float(np.mean(slopes))
+    err = float(np.std(slopes, ddof=1) / math.sqrt(replicas))
+    expected = kappa_tau(e, dim)
+    return Check(f"haff_{dim}d_e{e}", f"{dim}D periodic HCS, e = {e}, nu = {nu}, N = {s.n} "
+                 f"(box {s.box[0]:.0f} d, below the shear-instability size), t_c = 0",
+                 f"{replicas} replicas, fit ln T over {tau_lo} <= tau <= {tau_hi} collisions per particle",
+                 measured, err, expected, math.hypot(0.02 * expected, 3 * err),
+                 "Haff's law in collision-number form, kappa_tau = (1-e^2)/D (1+3a2/16)/(1-a2/16) (anchors §2.1, "
+                 "H1): 2 % for velocity correlations at nu = 0.1, +3 standard errors over replicas").judge()
+
+
+@check(quick=True)
+def check_haff_2d() -> Check:
+    return _haff_check(2, 220, 0.1, 0.9, 20, 5.0, 40.0)
+
+
+@check(quick=False)
+def check_haff_3d() -> Check:
+    return _haff_check(3, 1100, 0.1, 0.9, 20, 5.0, 40.0)
+
+
+@check(quick=False)
+def check_haff_2d_dilute_strong() -> Check:
+    return _haff_check(2, 650, 0.01, 0.5, 20, 5.0, 30.0)
+
+
+# --- TC model and collapse (anchors §6) ------------------------------------------------------
+def _pile(t_c: float) -> System:
+    """A dense, strongly inelastic 2D pile under gravity: channel walls, rough bottom... (see check)."""
+    keys = dict(geometry="channel", nu=0.6, W_d=12.0, L_W=1.0, e_n=0.3, e_w=0.5, beta_w=0.5, g=1.0, t_c=t_c,
+                T0=0.01)
+    return initial_system(from_dict(keys))
+
+
+@check(quick=False)
+def check_collapse() -> Check:
+    """t_c = 0: a dense e = 0.3 channel collapses and is detected; t_c > 0 runs 1e7 events."""
+    from .engine.loop import advance
+
+    s = _pile(0.0)
+    status, n = advance(*s.kernel_args(), math.inf, 5 * 10**7, 2**62)
+    detected = status == codes.ST_COLLAPSE
+    s2 = _pile(1e-4)
+    status2, n2 = advance(*s2.kernel_args(), math.inf, 10**7, 2**62)
+    survived = status2 == codes.ST_MAX_EVENTS and n2 == 10**7
+    return Check("collapse", "2D channel nu = 0.6, W = 12, e_n = 0.3, e_w = 0.5, beta_w = 0.5, g = 1",
+                 f"t_c = 0: stopped after {n} events ({codes.STATUS_NAMES.get(status)}); "
+                 f"t_c = 1e-4: {n2} events ({codes.STATUS_NAMES.get(status2)}) to t = {s2.t:.3g}",
+                 float(detected and survived), 0.0, 1.0, 0.0,
+                 "inelastic collapse must be detected, not hang or go NaN, without TC; the TC model must hold "
+                 "it off (anchors §6, TC3)").judge()
+
+
+def run(names: list[str] | None = None, quick_only: bool = False) -> list[Check]:
+    results = []
+    for name, (fn, quick) in CHECKS.items():
+        if names and name not in names:
+            continue
+        if quick_only and not quick:
+            continue
+        tick = time.perf_counter()
+        result = fn()
+        result.wall_s = time.perf_counter() - tick
+        results.append(result)
+    return results
+
+
+def report(results: list[Check]) -> str:
+    """docs/VALIDATION.md: one row per check, measured against expected."""
+    lines = ["# Validation report", "",
+             "Generated by `granpois validate` (`make validate`); every number below comes from a real run of",
+             "this engine. Theory: `../shared/reference/validation-anchors.md`. Pass: |measured - expected| <=",
+             "tolerance, the theory's own uncertainty combined with 3 standard errors of the measurement.", "",
+             "| check | case | run | measured ± error | expected | tolerance | pass | wall s |",
+             "|---|---|---|---|---|---|---|---|"]
+    for r in results:
+        lines.append(f"| `{r.name}` | {r.case} | {r.run} | {r.measured:.6g} ± {r.error:.2g} | {r.expected:.6g} | "
+                     f"{r.tolerance:.3g} | {'pass' if r.passed else '**FAIL**'} | {r.wall_s:.1f} |")
+    lines += ["", "## Why each tolerance is that size", ""]
+    lines += [f"- `{r.name}`: {r.why}." for r in results]
+    return "\n".join(lines) + "\n"
