@@ -14,6 +14,7 @@ check about 0.3 % of the time, a wrong one fails whenever its error exceeds the 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import time
 from typing import Callable
@@ -140,6 +141,7 @@ def check_ledgers() -> Check:
 
 
 # --- equilibrium (anchors §1) ----------------------------------------------------------------
+@functools.lru_cache(maxsize=8)
 def _equilibrium(dim: int, nu: float, n: int, equil: float, measure: float, blocks: int = 10):
     """Measured collision frequency, pressure and their g(d) in an elastic periodic box."""
     s = _periodic(dim, n, nu)
@@ -179,49 +181,31 @@ for _dim, _n in ((2, 1000), (3, 2000)):
         check(quick=(_nu == 0.15))(_make)
 
 
-def _pressure_check(dim: int, nu: float, n: int) -> Check:
+def _pressure_check(dim: int, nu: float, n: int, against: str) -> Check:
+    """Virial pressure against the exact identity g_omega = g_P, or against the equation of state."""
     s, T, omega, d_omega, p, d_p = _equilibrium(dim, nu, n, 50.0, 500.0)
     density = n / float(np.prod(s.box[:dim]))
-    g_p = (p / (density * T) - 1.0) / (2 ** (dim - 1) * nu)
-    g_omega = omega / (2 ** (dim - 1) * density * math.sqrt(math.pi * T))
-    # The identity g_omega = g_P holds realisation by realisation up to the correlation of the two
-    # estimators (both come from the same collisions), so their ratio scatters far less than either.
-    return Check(f"virial_identity_{dim}d_nu{nu}", f"{dim}D periodic, elastic, N = {n}, nu = {nu}",
-                 "50 + 500 collisions per particle", g_p / g_omega, d_p / p, 1.0, max(0.003, 3 * d_p / p),
-                 "exact identity g_omega = g_P (anchors §1.3): the mean virial per collision is d sqrt(pi m T) "
-                 "whatever g(d); 0.3 % as suggested, or 3 standard errors of P if larger").judge()
-
-
-@check(quick=True)
-def check_virial_identity_2d() -> Check:
-    return _pressure_check(2, 0.3, 1000)
-
-
-@check(quick=False)
-def check_virial_identity_3d() -> Check:
-    return _pressure_check(3, 0.3, 2000)
-
-
-def _pressure_eos_check(dim: int, nu: float, n: int) -> Check:
-    s, T, omega, d_omega, p, d_p = _equilibrium(dim, nu, n, 50.0, 500.0)
-    density = n / float(np.prod(s.box[:dim]))
+    case = f"{dim}D periodic, elastic, N = {n}, nu = {nu}"
+    if against == "identity":
+        g_p = (p / (density * T) - 1.0) / (2 ** (dim - 1) * nu)
+        g_omega = omega / (2 ** (dim - 1) * density * math.sqrt(math.pi * T))
+        return Check(f"virial_identity_{dim}d_nu{nu}", case, "50 + 500 collisions per particle", g_p / g_omega,
+                     d_p / p, 1.0, max(0.003, 3 * d_p / p),
+                     "exact identity g_omega = g_P (anchors §1.3): the mean virial per collision is d sqrt(pi m T) "
+                     "whatever g(d); 0.3 % as suggested, or 3 standard errors of P if larger").judge()
     expected = 1.0 + 2 ** (dim - 1) * nu * contact_value(nu, dim)
-    measured = p / (density * T)
-    return Check(f"pressure_{dim}d_nu{nu}", f"{dim}D periodic, elastic, N = {n}, nu = {nu}",
-                 "50 + 500 collisions per particle", measured / expected, (d_p / p), 1.0,
-                 math.hypot(0.005, 3 * d_p / p),
+    return Check(f"pressure_{dim}d_nu{nu}", case, "50 + 500 collisions per particle", p / (density * T) / expected,
+                 d_p / p, 1.0, math.hypot(0.005, 3 * d_p / p),
                  "virial pressure against the Henderson / Carnahan-Starling equation of state (anchors §1.3): "
                  "0.5 % for the EoS and finite N, +3 standard errors").judge()
 
 
-@check(quick=False)
-def check_pressure_2d() -> Check:
-    return _pressure_eos_check(2, 0.3, 1000)
-
-
-@check(quick=False)
-def check_pressure_3d() -> Check:
-    return _pressure_eos_check(3, 0.3, 2000)
+for _dim, _n in ((2, 1000), (3, 2000)):
+    for _against, _prefix in (("identity", "virial_identity"), ("eos", "pressure")):
+        def _make(dim=_dim, n=_n, against=_against):
+            return _pressure_check(dim, 0.3, n, against)
+        _make.__name__ = f"check_{_prefix}_{_dim}d"
+        check(quick=(_dim == 2 and _against == "identity"))(_make)
 
 
 def _kurtosis_check(dim: int, n: int, snapshots: int) -> Check:
