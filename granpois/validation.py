@@ -322,6 +322,36 @@ def check_haff_2d_dilute_strong() -> Check:
 
 
 # --- TC model and collapse (anchors §6) ------------------------------------------------------
+def _tc_fraction_check(omega_tc: float) -> Check:
+    """Fraction of collisions the TC rule makes elastic, against 1 - exp(-2 omega t_c)."""
+    dim, n, nu = 2, 1000, 0.01  # dilute: inter-collision times closest to Poissonian
+    s = _periodic(dim, n, nu)
+    _advance(s, pairs=20 * n)
+    omega = enskog_frequency(nu, dim, _temperature(s))
+    s.params[codes.P_TC] = omega_tc / omega  # elastic gas: the rule only counts, the dynamics are unchanged
+    blocks, fractions = 10, []
+    for _ in range(blocks):
+        c0, e0 = int(s.counts[codes.C_PAIR]), int(s.counts[codes.C_TC_ELASTIC])
+        _advance(s, pairs=20 * n)
+        fractions.append((int(s.counts[codes.C_TC_ELASTIC]) - e0) / (int(s.counts[codes.C_PAIR]) - c0))
+    measured = float(np.mean(fractions))
+    err = float(np.std(fractions, ddof=1) / math.sqrt(blocks))
+    expected = 1.0 - math.exp(-2.0 * omega_tc)
+    return Check(f"tc_fraction_wtc{omega_tc}", f"2D periodic, elastic, N = {n}, nu = {nu}, t_c = {omega_tc}/omega_E",
+                 "20 + 200 collisions per particle", measured, err, expected, math.hypot(0.05 * expected, 3 * err),
+                 "TC rule: a collision is elastic when either partner collided less than t_c ago, so with "
+                 "Poissonian inter-collision times a fraction 1 - exp(-2 omega t_c) is, and the cooling rate is "
+                 "biased by exp(-2 omega t_c) (anchors §6, TC2); 5 % for correlated recollisions, +3 standard "
+                 "errors").judge()
+
+
+for _wtc in (0.01, 0.1):
+    def _make(wtc=_wtc):
+        return _tc_fraction_check(wtc)
+    _make.__name__ = f"check_tc_fraction_wtc{_wtc}"
+    check(quick=(_wtc == 0.1))(_make)
+
+
 def _pile(t_c: float) -> System:
     """A dense, strongly inelastic 2D pile under gravity: channel walls, rough bottom... (see check)."""
     keys = dict(geometry="channel", nu=0.6, W_d=12.0, L_W=1.0, e_n=0.3, e_w=0.5, beta_w=0.5, g=1.0, t_c=t_c,
