@@ -321,6 +321,34 @@ def check_haff_2d_dilute_strong() -> Check:
     return _haff_check(2, 650, 0.01, 0.5, 20, 5.0, 30.0)
 
 
+def _sonine_check(dim: int, n: int, nu: float, e: float, replicas: int, tau_lo: float, tau_hi: float) -> Check:
+    """a2 = (D/(D+2)) <c^4>/<c^2>^2 - 1 in the homogeneous cooling state, against van Noije & Ernst."""
+    per_replica = []
+    for seed in range(1, replicas + 1):
+        s = _periodic(dim, n, nu, e_n=e, seed=seed)
+        _advance(s, pairs=int(tau_lo * s.n / 2))
+        kurtosis = []
+        while 2 * int(s.counts[codes.C_PAIR]) / s.n < tau_hi:
+            _advance(s, pairs=s.n // 2)  # one collision per particle between snapshots
+            v = s.velocities_at(s.t)
+            c2 = ((v - v.mean(axis=0)) ** 2).sum(axis=1)
+            kurtosis.append(float((c2 * c2).mean() / c2.mean() ** 2))  # per snapshot: T falls with time
+        per_replica.append(dim / (dim + 2) * float(np.mean(kurtosis)) - 1.0)
+    measured = float(np.mean(per_replica))
+    err = float(np.std(per_replica, ddof=1) / math.sqrt(replicas))
+    expected = sonine_a2(e, dim)
+    return Check(f"sonine_a2_{dim}d_e{e}", f"{dim}D periodic HCS, e = {e}, nu = {nu}, N = {n}, t_c = 0",
+                 f"{replicas} replicas, snapshots every collision per particle for {tau_lo} <= tau <= {tau_hi}",
+                 measured, err, expected, math.hypot(0.1 * abs(expected), 3 * err),
+                 "first Sonine coefficient from the kurtosis, against van Noije & Ernst (anchors §2.2, §3.4 K1): "
+                 "the first-Sonine formula is good to ~10 % of a2 at this e, +3 standard errors over replicas").judge()
+
+
+@check(quick=False)
+def check_sonine_a2_2d() -> Check:
+    return _sonine_check(2, 650, 0.01, 0.5, 20, 10.0, 30.0)
+
+
 # --- TC model and collapse (anchors §6) ------------------------------------------------------
 def _tc_fraction_check(omega_tc: float) -> Check:
     """Fraction of collisions the TC rule makes elastic, against 1 - exp(-2 omega t_c)."""
