@@ -28,7 +28,7 @@ SORT_MIN_N = 4096  # below this the particle table fits in L2 and renumbering bu
 SORT_EVENTS_PER_PARTICLE = 20
 
 ARRAYS = ("P", "ev", "cand_t", "ncoll", "rapid", "image", "cellc", "chead", "cnext", "cprev",
-          "heap_key", "heap_id", "heap_pos", "pid", "box", "ncell", "cellw", "walls", "params",
+          "heap_key", "heap_id", "heap_pos", "pid", "box", "ncell", "cellw", "walls", "wrap_cell", "wrap_shift", "params",
           "acc", "counts", "info", "log")
 
 
@@ -55,6 +55,8 @@ class System:
     ncell: np.ndarray
     cellw: np.ndarray
     walls: np.ndarray
+    wrap_cell: np.ndarray
+    wrap_shift: np.ndarray
     params: np.ndarray
     acc: np.ndarray
     counts: np.ndarray
@@ -73,11 +75,12 @@ class System:
         """The leading arguments of engine.loop.advance, in order."""
         return (self.P, self.ev, self.cand_t, self.ncoll, self.rapid, self.image, self.cellc, self.chead, self.cnext,
                 self.cprev, self.heap_key, self.heap_id, self.heap_pos, self.pid, self.box, self.ncell, self.cellw,
-                self.walls, self.dim, self.params, self.acc, self.counts, self.info, self.log)
+                self.walls, self.wrap_cell, self.wrap_shift, self.dim, self.params, self.acc, self.counts, self.info, self.log)
 
     def predict_args(self) -> tuple:
         return (self.P, self.ev, self.cand_t, self.ncoll, self.cellc, self.chead, self.cnext, self.box, self.ncell,
-                self.cellw, self.walls, self.dim, self.params, self.heap_key, self.heap_id, self.heap_pos)
+                self.cellw, self.walls, self.wrap_cell, self.wrap_shift, self.dim, self.params, self.heap_key,
+                self.heap_id, self.heap_pos)
 
     # --- projections to a sample time: read-only, the stored state is not moved --------------
     # They return rows in original particle order (row k = particle k of the initial state),
@@ -218,7 +221,7 @@ def from_particles(config: Config, positions: np.ndarray, velocities: np.ndarray
                    log_capacity: int = 0, cell_size: float | None = None) -> System:
     """A ready-to-run System from given positions/velocities (tests use this for scripted cases)."""
     from .engine.calendar import new_heap
-    from .engine.cells import build_cells, cell_grid
+    from .engine.cells import build_cells, cell_grid, wrap_tables
     from .engine.loop import predict_all
 
     n, dim = positions.shape
@@ -227,6 +230,7 @@ def from_particles(config: Config, positions: np.ndarray, velocities: np.ndarray
     walls = np.zeros(3, dtype=np.bool_)
     walls[:dim] = config.walls
     ncell, cellw = cell_grid(config.box, config.walls, cell_size or auto_cell_size(config))
+    wrap_cell, wrap_shift = wrap_tables(box, walls, ncell)
     P = np.zeros((n, codes.PCOLS), dtype=np.float64)
     P[:, :dim] = positions
     P[:, codes.VX:codes.VX + dim] = velocities
@@ -245,6 +249,7 @@ def from_particles(config: Config, positions: np.ndarray, velocities: np.ndarray
                     rapid=np.zeros(n, dtype=np.int64), image=np.zeros((n, 3), dtype=np.int64), cellc=cellc,
                     chead=chead, cnext=cnext, cprev=cprev, heap_key=heap_key, heap_id=heap_id,
                     heap_pos=heap_pos, pid=np.arange(n, dtype=np.int64), box=box, ncell=ncell, cellw=cellw, walls=walls,
+                    wrap_cell=wrap_cell, wrap_shift=wrap_shift,
                     params=make_params(config, n), acc=acc, counts=np.zeros(codes.NCOUNTS, dtype=np.int64),
                     info=np.full(4, -1, dtype=np.int64), log=np.zeros((log_capacity, 4), dtype=np.float64))
     build_cells(P, cellc, chead, cnext, cprev, ncell, cellw, dim)

@@ -60,3 +60,20 @@ def cell_grid(box, walls, cell_size):
         ncell[a] = n
         cellw[a] = edge / n
     return ncell, cellw
+
+
+def wrap_tables(box, walls, ncell):
+    """Neighbour-cell lookup for the scan: wrap_cell[a, c + 1] is the cell at index c along axis a
+    (c = -1 .. ncell[a]), -1 beyond a wall; wrap_shift[a, c + 1] is the image shift of its particles."""
+    width = int(max(ncell)) + 2
+    wrap_cell = np.full((3, width), -1, dtype=np.int64)
+    wrap_shift = np.zeros((3, width), dtype=np.float64)
+    for a in range(3):
+        n = int(ncell[a])
+        for c in range(-1, n + 1):
+            if 0 <= c < n:
+                wrap_cell[a, c + 1] = c
+            elif not walls[a] and n > 1:
+                wrap_cell[a, c + 1] = c % n
+                wrap_shift[a, c + 1] = -box[a] if c < 0 else box[a]
+    return wrap_cell, wrap_shift

@@ -20,14 +20,14 @@ from .reorder import reorder
 
 
 @njit(cache=True)
-def predict_all(P, ev, cand_t, ncoll, cellc, chead, cnext, box, ncell, cellw, walls, dim, params,
-                heap_key, heap_id, heap_pos, t):
+def predict_all(P, ev, cand_t, ncoll, cellc, chead, cnext, box, ncell, cellw, walls, wrap_cell, wrap_shift, dim,
+                params, heap_key, heap_id, heap_pos, t):
     """Predict every particle's next event at time t and build the calendar."""
     n = P.shape[0]
     times = heap_key.copy()
     for i in range(n):
-        times[i] = predict(i, t, P, ev, cand_t, ncoll, cellc, chead, cnext, box, ncell, cellw, walls, dim,
-                           params[P_G], -1)
+        times[i] = predict(i, t, P, ev, cand_t, ncoll, cellc, chead, cnext, box, ncell, cellw, walls, wrap_cell,
+                           wrap_shift, dim, params[P_G], -1)
     heap_build(heap_key, heap_id, heap_pos, times)
 
 
@@ -62,7 +62,8 @@ def _log(log, counts, t, kind, i, j):
 
 @njit(cache=True)
 def advance(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, heap_key, heap_id, heap_pos, pid,
-            box, ncell, cellw, walls, dim, params, acc, counts, info, log, t_stop, max_events, max_pairs):
+            box, ncell, cellw, walls, wrap_cell, wrap_shift, dim, params, acc, counts, info, log, t_stop, max_events,
+            max_pairs):
     """Process events in time order up to t_stop / max_events / max_pairs pair collisions in total."""
     g = params[P_G]
     sort_every = int(params[P_SORT_EVERY])
@@ -99,7 +100,8 @@ def advance(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, heap
                     collided = True
                     counts[C_PAIR] += 1
                     _log(log, counts, t, PAIR, pid[i], pid[j])
-                tj = predict(j, t, P, ev, cand_t, ncoll, cellc, chead, cnext, box, ncell, cellw, walls, dim, g, -1)
+                tj = predict(j, t, P, ev, cand_t, ncoll, cellc, chead, cnext, box, ncell, cellw, walls, wrap_cell,
+                             wrap_shift, dim, g, -1)
                 heap_update(heap_key, heap_id, heap_pos, j, tj)
         elif kind == WALL:
             status = collide_wall(i, j, t, P, ncoll, rapid, box, walls, dim, params, acc, counts, info)
@@ -112,7 +114,8 @@ def advance(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, heap
             _cross(i, j, t, P, image, cellc, chead, cnext, cprev, box, ncell, walls, g, acc)
             counts[C_CROSS] += 1
             layer = j  # only the cells the crossing brought into i's neighbourhood need a scan
-        ti = predict(i, t, P, ev, cand_t, ncoll, cellc, chead, cnext, box, ncell, cellw, walls, dim, g, layer)
+        ti = predict(i, t, P, ev, cand_t, ncoll, cellc, chead, cnext, box, ncell, cellw, walls, wrap_cell, wrap_shift,
+                     dim, g, layer)
         heap_update(heap_key, heap_id, heap_pos, i, ti)
         if collided and counts[C_PAIR] >= max_pairs:
             return ST_COLLISION_LIMIT, n

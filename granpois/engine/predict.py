@@ -58,17 +58,19 @@ def _wrap(c, n, edge, walled):
 
 
 @njit(cache=True)
-def _scan(i, t, x, y, z, vx, vy, vz, P, cellc, chead, cnext, box, ncell, walls, dim, g, layer):
+def _scan(i, t, x, y, z, vx, vy, vz, P, cellc, chead, cnext, ncell, wrap_cell, wrap_shift, dim, g, layer):
     """Earliest pair collision of i with the particles of its neighbour cells: (time, partner).
 
     layer = -1 scans the whole 3^dim block; layer = 2*axis + dir scans only the far layer of the block
-    that a crossing along `axis` (dir 1: up, 0: down) brought into the neighbourhood.
+    that a crossing along `axis` (dir 1: up, 0: down) brought into the neighbourhood. Neighbour
+    cells and their periodic image shifts come from the wrap tables (see cells.wrap_tables), so the
+    scan has no boundary branches.
     """
-    lo0, hi0, lo1, hi1, lo2, hi2 = -1, 1, -1, 1, -1, 1
+    lo0, hi0, lo1, hi1, lo2, hi2 = 0, 2, 0, 2, 0, 2  # offsets -1..1, shifted by one to index the tables
     if dim == 2:
-        lo2, hi2 = 0, 0
+        lo2, hi2 = 1, 1
     if layer >= 0:
-        o = 1 if layer & 1 else -1
+        o = 2 if layer & 1 else 0
         a = layer >> 1
         if a == 0:
             lo0, hi0 = o, o
@@ -76,18 +78,23 @@ def _scan(i, t, x, y, z, vx, vy, vz, P, cellc, chead, cnext, box, ncell, walls, 
             lo1, hi1 = o, o
         else:
             lo2, hi2 = o, o
+    n0, n1 = ncell[0], ncell[1]
+    c0, c1, c2 = cellc[i, 0], cellc[i, 1], cellc[i, 2]
     best, partner = INF, -1
-    for ox in range(lo0, hi0 + 1):
-        cx, sx = _wrap(cellc[i, 0] + ox, ncell[0], box[0], walls[0])
+    for oz in range(lo2, hi2 + 1):
+        cz = wrap_cell[2, c2 + oz]
+        if cz < 0:
+            continue  # beyond a wall
+        sz = wrap_shift[2, c2 + oz]
         for oy in range(lo1, hi1 + 1):
-            cy, sy = _wrap(cellc[i, 1] + oy, ncell[1], box[1], walls[1])
+            cy = wrap_cell[1, c1 + oy]
             if cy < 0:
                 continue
-            for oz in range(lo2, hi2 + 1):
-                cz, sz = (0, 0.0) if dim == 2 else _wrap(cellc[i, 2] + oz, ncell[2], box[2], walls[2])
-                if cz < 0:
-                    continue
-                k = chead[cx + ncell[0] * (cy + ncell[1] * cz)]
+            sy = wrap_shift[1, c1 + oy]
+            row = n0 * (cy + n1 * cz)
+            for ox in range(lo0, hi0 + 1):
+                k = chead[wrap_cell[0, c0 + ox] + row]
+                sx = wrap_shift[0, c0 + ox]
                 while k >= 0:
                     if k != i:
                         xk, yk, zk, vxk, vyk, vzk = state_at(P, k, t, g)
@@ -99,7 +106,8 @@ def _scan(i, t, x, y, z, vx, vy, vz, P, cellc, chead, cnext, box, ncell, walls, 
 
 
 @njit(cache=True)
-def predict(i, t, P, ev, cand_t, ncoll, cellc, chead, cnext, box, ncell, cellw, walls, dim, g, layer):
+def predict(i, t, P, ev, cand_t, ncoll, cellc, chead, cnext, box, ncell, cellw, walls, wrap_cell, wrap_shift, dim,
+            g, layer):
     """Find particle i's next event at or after time t, store it in ev[i], return its time.
 
     The earliest pair collision found is kept as i's candidate (cand_t[i], ev[i, EV_CPARTNER]) so
@@ -118,13 +126,14 @@ def predict(i, t, P, ev, cand_t, ncoll, cellc, chead, cnext, box, ncell, cellw, 
     best += t
     cp = ev[i, EV_CPARTNER]
     if layer >= 0 and (cp < 0 or ncoll[cp] == ev[i, EV_CPCOUNT]):
-        tp, kp = _scan(i, t, x, y, z, vx, vy, vz, P, cellc, chead, cnext, box, ncell, walls, dim, g, layer)
+        tp, kp = _scan(i, t, x, y, z, vx, vy, vz, P, cellc, chead, cnext, ncell, wrap_cell, wrap_shift, dim, g,
+                       layer)
         if tp < cand_t[i]:
             cand_t[i] = tp
             ev[i, EV_CPARTNER] = kp
             ev[i, EV_CPCOUNT] = ncoll[kp]
     else:
-        tp, kp = _scan(i, t, x, y, z, vx, vy, vz, P, cellc, chead, cnext, box, ncell, walls, dim, g, -1)
+        tp, kp = _scan(i, t, x, y, z, vx, vy, vz, P, cellc, chead, cnext, ncell, wrap_cell, wrap_shift, dim, g, -1)
         cand_t[i] = tp
         ev[i, EV_CPARTNER] = kp
         ev[i, EV_CPCOUNT] = ncoll[kp] if kp >= 0 else 0
