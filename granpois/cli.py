@@ -175,8 +175,10 @@ def bin_(run_dir, bins, t_from, t_to, fluct, average, smooth, wall_fit, block, q
 def _register_analysis_commands() -> None:
     """Commands defined in their own modules (each imports only click at top level)."""
     from .cli_spectrum import spectrum
+    from .cli_vdf import vdf
 
     main.add_command(spectrum)
+    main.add_command(vdf)
 
 
 _register_analysis_commands()

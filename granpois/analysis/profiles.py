@@ -411,10 +411,20 @@ class BinResult:
     warnings: list
 
 
-def _window(run: RunInfo, opts: BinOptions, energy) -> tuple[int, int, dict]:
-    """Frame range [i0, i1) of the window and its description; ConfigError if it is unusable."""
+def read_energy(run: RunInfo):
+    """(t, E) of every frame, E = 2 kinetic_energy / (dim N) (eqs. 2.28, 2.34); None without the observable."""
+    ke = read_observable(run, "kinetic_energy")
+    if ke is None:
+        return None
+    return np.asarray(ke[0], dtype=np.float64), 2.0 * np.asarray(ke[1], dtype=np.float64) / (run.dim * run.n)
+
+
+def time_window(run: RunInfo, opts: BinOptions, energy) -> tuple[int, int, dict]:
+    """Frame range [i0, i1) of the window of `opts` (t_from, t_to; the transient detected from the
+    `energy` series (read_energy) without t_from) and its description; ConfigError if it is unusable.
+    Shared by bin and vdf."""
     if run.n_frames == 0:
-        raise RunDirError(f"{run.path}: the run has no frames yet (nothing to bin)")
+        raise RunDirError(f"{run.path}: the run has no frames yet (nothing to analyse)")
     t_first, t_last = float(run.times[0]), float(run.times[-1])
     avail = f"frames cover t = {t_first:.6g} .. {t_last:.6g}"
     if opts.t_from is not None and opts.t_from > t_last:
@@ -440,8 +450,9 @@ def _window(run: RunInfo, opts: BinOptions, energy) -> tuple[int, int, dict]:
     return i0, i1, window
 
 
-def _choose_block(acc: Accumulator, grid: BinGrid, dim: int, opts: BinOptions) -> tuple[int, dict, list]:
-    """Sub-blocks per block (m) by the blocking plateau criterion; returns m, a report, warnings."""
+def choose_block(acc: Accumulator, grid: BinGrid, dim: int, opts: BinOptions) -> tuple[int, dict, list]:
+    """Sub-blocks per block (m) by the blocking plateau criterion; returns m, a report, warnings.
+    Shared by bin and vdf (vdf's moments use the same blocks)."""
     F, base, m0 = acc.n_frames, acc.base, acc.m0
     if opts.block is not None:
         n_blocks = max(1, F // base)
@@ -487,11 +498,8 @@ def compute(run_dir, opts: BinOptions = BinOptions()) -> BinResult:
         raise ConfigError(str(exc)) from None
     if opts.smooth > min(grid.shape):
         raise ConfigError(f"--smooth {opts.smooth}: more than the {min(grid.shape)} bins along an axis")
-    ke = read_observable(run, "kinetic_energy")
-    energy = None
-    if ke is not None:
-        energy = (np.asarray(ke[0], dtype=np.float64), 2.0 * np.asarray(ke[1], dtype=np.float64) / (run.dim * run.n))
-    i0, i1, window = _window(run, opts, energy)
+    energy = read_energy(run)
+    i0, i1, window = time_window(run, opts, energy)
     notes, warnings = [], []
     if "warning" in window["rule"]:
         warnings.append(window["rule"].split("; warning: ")[1])
@@ -503,7 +511,7 @@ def compute(run_dir, opts: BinOptions = BinOptions()) -> BinResult:
     if np.isnan(acc.sums["d_pair_collisions"]).any():
         notes.append("run.h5 has no pair_collisions/path_length observables: measured mean free paths are nan")
 
-    m, block_report, block_warn = _choose_block(acc, grid, run.dim, opts)
+    m, block_report, block_warn = choose_block(acc, grid, run.dim, opts)
     warnings += block_warn
     s = leave_one_out(group(acc.sums, m, acc.n_frames, acc.base))
     raw = _fields(s, grid, run.dim, opts)
