@@ -94,6 +94,21 @@ def resume(run_dir, until, quiet):
     _guarded(action)
 
 
+def report_window_and_bins(result, command: str, quiet: bool, options: str, errors: str):
+    """Print the window, bins, notes and warnings of a binned analysis; returns the `say` it used."""
+    say = (lambda text: None) if quiet else (lambda text: click.echo(text, err=True))
+    w, b, g = result.window, result.block, result.grid
+    say(f"window: t = {w['t_from']:.6g} .. {w['t_to']:.6g} ({w['frames']} frames; {w['chosen']}: {w['rule']})")
+    where = " x ".join(f"{n} along {a}" for n, a in zip(g.shape, g.names)) if g.axes else "1 (the whole box)"
+    say(f"bins: {where}; {options}; {errors} from {b['n_blocks']} blocks of {b['frames']} frames "
+        f"(t = {b['time']:.4g})")
+    for text in result.notes:
+        say(f"note: {text}")
+    for text in result.warnings:
+        click.echo(f"granpois {command}: warning: {text}", err=True)
+    return say
+
+
 def _command_line(ctx: click.Context, run_dir: Path) -> str:
     """`granpois bin RUN_DIR` with the options given on the command line (defaults left out)."""
     import shlex
@@ -134,28 +149,13 @@ def bin_(run_dir, bins, t_from, t_to, fluct, average, smooth, wall_fit, block, q
 
     def action():
         from .analysis import profiles
-        from .errors import ConfigError
+        from .analysis.binning import parse_counts
 
-        counts = None
-        if bins is not None:
-            try:
-                counts = tuple(int(b) for b in bins.split(","))
-            except ValueError:
-                raise ConfigError(f"--bins {bins!r}: expected N or NY,NZ (integers)") from None
-        opts = profiles.BinOptions(bins=counts, t_from=t_from, t_to=t_to, fluct=fluct, average=average,
-                                   smooth=smooth, wall_fit=wall_fit, block=block)
+        opts = profiles.BinOptions(bins=parse_counts(bins, "--bins"), t_from=t_from, t_to=t_to, fluct=fluct,
+                                   average=average, smooth=smooth, wall_fit=wall_fit, block=block)
         result = profiles.compute(run_dir, opts)
-        say = (lambda text: None) if quiet else (lambda text: click.echo(text, err=True))
-        w, b = result.window, result.block
-        say(f"window: t = {w['t_from']:.6g} .. {w['t_to']:.6g} ({w['frames']} frames; {w['chosen']}: {w['rule']})")
-        g = result.grid
-        where = " x ".join(f"{n} along {a}" for n, a in zip(g.shape, g.names)) if g.axes else "1 (the whole box)"
-        say(f"bins: {where}; fluct {fluct}, average {average}, smooth {smooth}; error bars from {b['n_blocks']} "
-            f"blocks of {b['frames']} frames (t = {b['time']:.4g})")
-        for text in result.notes:
-            say(f"note: {text}")
-        for text in result.warnings:
-            click.echo(f"granpois bin: warning: {text}", err=True)
+        say = report_window_and_bins(result, "bin", quiet, f"fluct {fluct}, average {average}, smooth {smooth}",
+                                     "error bars")
         previous = profiles.previous_bin(run_dir)
         paths = profiles.write(result, command)
         if previous:

@@ -48,20 +48,16 @@ def vdf(run_dir, bins, nbins, t_from, t_to, fluct, block, c_range, width, thresh
     Writes vdf_<bin>.csv per chosen bin, vdf_moments.csv, vdf_tails.csv and vdf_summary.toml into
     RUN_DIR (replacing those of an earlier vdf).
     """
-    from .cli import _command_line
+    from .cli import _command_line, report_window_and_bins
 
     command = _command_line(click.get_current_context(), run_dir)
 
     def action():
         from .analysis import vdf as analysis
+        from .analysis.binning import parse_counts
         from .errors import ConfigError
 
-        counts = None
-        if nbins is not None:
-            try:
-                counts = tuple(int(b) for b in nbins.split(","))
-            except ValueError:
-                raise ConfigError(f"--nbins {nbins!r}: expected N or NY,NZ (integers)") from None
+        counts = parse_counts(nbins, "--nbins")
         chosen = tuple(t for t in bins.split(",")) if bins is not None else None
         if chosen is not None and not all(t.strip() for t in chosen):
             raise ConfigError(f"--bins {bins!r}: an empty entry in the list")
@@ -69,17 +65,7 @@ def vdf(run_dir, bins, nbins, t_from, t_to, fluct, block, c_range, width, thresh
                                    c_range=c_range, width=width, threshold=threshold, min_count=min_count,
                                    peak_smooth=peak_smooth, peak_sigma=peak_sigma)
         r = analysis.compute(run_dir, opts)
-        say = (lambda text: None) if quiet else (lambda text: click.echo(text, err=True))
-        w, b = r.window, r.block
-        say(f"window: t = {w['t_from']:.6g} .. {w['t_to']:.6g} ({w['frames']} frames; {w['chosen']}: {w['rule']})")
-        g = r.grid
-        where = " x ".join(f"{n} along {a}" for n, a in zip(g.shape, g.names)) if g.axes else "1 (the whole box)"
-        say(f"bins: {where}; fluct {fluct}; moment errors from {b['n_blocks']} blocks of {b['frames']} frames "
-            f"(t = {b['time']:.4g})")
-        for text in r.notes:
-            say(f"note: {text}")
-        for text in r.warnings:
-            click.echo(f"granpois vdf: warning: {text}", err=True)
+        say = report_window_and_bins(r, "vdf", quiet, f"fluct {fluct}", "moment errors")
         for slot, c in enumerate(r.chosen[:12]):
             flat = c["flat"]
             parts = []

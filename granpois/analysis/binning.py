@@ -134,3 +134,15 @@ def per_frame_sums(index: np.ndarray, n_bins: int, weights=()) -> tuple[np.ndarr
     count = np.bincount(flat, minlength=size).astype(np.float64).reshape(k, n_bins)
     sums = [np.bincount(flat, weights=np.ascontiguousarray(w).ravel(), minlength=size).reshape(k, n_bins) for w in weights]
     return count, sums
+
+
+def parse_counts(text, option: str):
+    """`N` or `NY,NZ` from the command line -> tuple of ints (None stays None); bad text is a ConfigError."""
+    from ..errors import ConfigError
+
+    if text is None:
+        return None
+    try:
+        return tuple(int(b) for b in text.split(","))
+    except ValueError:
+        raise ConfigError(f"{option} {text!r}: expected N or NY,NZ (integers)") from None
