@@ -49,6 +49,7 @@ KEYS: dict[str, tuple[type, object, str]] = {
     "checkpoint_dt": (float, 50.0, "simulation time between checkpoints, > 0"),
     "checkpoint_wall_s": (float, 300.0, "wall-clock seconds between checkpoints, > 0"),
     "cell_size": (float, 0.0, "cell side in d, >= 1 (0 = chosen from the density)"),
+    "cell_aspect": (float, 0.0, "stream-wise cell side / cell_size, >= 1 (0 = 3 in 2D and 2 in 3D with walls and g > 0, else 1)"),
 }
 
 
@@ -77,6 +78,7 @@ class Config:
     checkpoint_dt: float
     checkpoint_wall_s: float
     cell_size: float
+    cell_aspect: float
 
     # --- derived geometry -------------------------------------------------
     @property
@@ -183,6 +185,7 @@ def _check_ranges(c: dict, source: str) -> None:
     for key in ("frame_dt", "checkpoint_dt", "checkpoint_wall_s"):
         need(c[key] > 0.0, key, "must be > 0")
     need(c["cell_size"] == 0.0 or c["cell_size"] >= 1.0, "cell_size", "must be 0 (auto) or >= 1 (d)")
+    need(c["cell_aspect"] == 0.0 or c["cell_aspect"] >= 1.0, "cell_aspect", "must be 0 (auto) or >= 1")
     _check_dim_and_sizes(c, need)
 
 

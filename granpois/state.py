@@ -197,6 +197,21 @@ def auto_cell_size(config: Config) -> float:
     return max(1.0, min([side] + [edge / 3.0 for edge in periodic_edges]))
 
 
+def auto_cell_aspect(config: Config) -> float:
+    """Stream-wise cells longer than the others in a driven channel.
+
+    The mean flow carries particles along x across many cells between collisions (10-35 crossings
+    per collision in the 2D channels of the benchmark). Measured at the benchmark's start of flow:
+    x cells 2-4 times longer were 1.5x faster in the 2D channel (N = 1e4, nu = 0.1) and 2 times
+    longer 1.16x faster in the 3D duct (N = 124k); without walls or gravity there is no mean flow.
+    """
+    if config.cell_aspect:
+        return config.cell_aspect
+    if config.g > 0 and any(config.walls):
+        return 3.0 if config.dim == 2 else 2.0
+    return 1.0
+
+
 def sort_interval(n: int) -> int:
     """Events between renumberings in cell order: off for systems that fit in cache anyway."""
     return 0 if n < SORT_MIN_N else SORT_EVENTS_PER_PARTICLE * n
@@ -229,7 +244,7 @@ def from_particles(config: Config, positions: np.ndarray, velocities: np.ndarray
     box[:dim] = config.box
     walls = np.zeros(3, dtype=np.bool_)
     walls[:dim] = config.walls
-    ncell, cellw = cell_grid(config.box, config.walls, cell_size or auto_cell_size(config))
+    ncell, cellw = cell_grid(config.box, config.walls, cell_size or auto_cell_size(config), auto_cell_aspect(config))
     wrap_cell, wrap_shift = wrap_tables(box, walls, ncell)
     P = np.zeros((n, codes.PCOLS), dtype=np.float64)
     P[:, :dim] = positions

@@ -236,7 +236,8 @@ def test_streamwise_crossing_under_gravity(geometry, x0, vx, g, up):
     # Cells of side 1 in a 12-long box; the crossing time is the first root of the parabola at the
     # cell edge: x0 + vx t + g t^2/2 = edge.
     W = 12.0 if geometry == "periodic" else 8.0
-    s = scripted_system(geometry, [[x0, 3.5]], [[vx, 0.0]], g=g, W_d=W, L_W=12.0 / W, cell_size=1.0)
+    s = scripted_system(geometry, [[x0, 3.5]], [[vx, 0.0]], g=g, W_d=W, L_W=12.0 / W, cell_size=1.0,
+                        cell_aspect=1.0)
     L, cell = 12.0, math.floor(x0)
     assert s.ncell[0] == 12 and s.cellc[0, 0] == cell
     edge = cell + 1.0 if up else float(cell)

@@ -49,12 +49,14 @@ def build_cells(P, cellc, chead, cnext, cprev, ncell, cellw, dim):
         cell_insert(i, c, chead, cnext, cprev)
 
 
-def cell_grid(box, walls, cell_size):
-    """Cells per axis and their sides for a box; periodic axes get >= 3 cells of side >= cell_size."""
+def cell_grid(box, walls, cell_size, aspect=1.0):
+    """Cells per axis and their sides: side >= cell_size (x: >= aspect * cell_size, but >= 3 cells)."""
     ncell = np.ones(3, dtype=np.int64)
     cellw = np.ones(3, dtype=np.float64)
     for a, (edge, walled) in enumerate(zip(box, walls)):
         n = max(1, int(edge / cell_size))
+        if a == 0:
+            n = max(min(n, 3), int(edge / (cell_size * aspect)))
         if not walled and n < 3:
             raise ValueError(f"axis {a}: periodic edge {edge} holds fewer than 3 cells of side >= 1")
         ncell[a] = n
