@@ -4,20 +4,25 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test test-slow validate bench install clean clean-cache
+.PHONY: demo test test-slow validate bench install clean clean-cache sweep sweep-mass-flow test-slurm
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
-	$(BIN)/pip install --quiet -e '.[test]'
+	$(BIN)/pip install --quiet -e '.[test,plot,export]'
 	touch $(STAMP)
 
 install: $(STAMP)
 
-## demo: run configs/demo.toml (2D channel, a few seconds) into runs/demo/
+## demo: run configs/demo.toml (2D channel, a few seconds) into runs/demo/, its tables (bin, vdf, spectrum) and their plots
 demo: $(STAMP)
 	$(BIN)/granpois run configs/demo.toml --force
-	@echo "demo output: runs/demo/ (config.toml, run.h5, checkpoint.h5, log.txt)"
+	$(BIN)/granpois bin runs/demo -q
+	$(BIN)/granpois vdf runs/demo -q
+	$(BIN)/granpois spectrum runs/demo
+	@echo "demo output: runs/demo/ (config.toml, run.h5, checkpoint.h5, log.txt, bin/vdf/spectrum tables)"
+	@echo "plots:"
+	$(BIN)/granpois plot runs/demo
 
 ## test: the test suite (a few minutes; long physics runs are behind the 'slow' marker)
 test: $(STAMP)
@@ -27,6 +32,11 @@ test: $(STAMP)
 test-slow: $(STAMP)
 	$(BIN)/python -m pytest -q -m slow
 
+## test-slurm: sweeps as SLURM job arrays on a real single-node SLURM started on localhost (root;
+## installs Debian's slurm-wlm and munge if absent; about 1-2 minutes, plus the install)
+test-slurm: $(STAMP)
+	$(BIN)/python -m pytest -q -m slurm tests/test_slurm.py
+
 ## validate: every physics check against theory; writes docs/VALIDATION.md (about 10-30 minutes)
 validate: $(STAMP)
 	$(BIN)/granpois validate --report docs/VALIDATION.md
@@ -34,6 +44,19 @@ validate: $(STAMP)
 ## bench: events per second on the benchmark cases, with JIT compile times
 bench: $(STAMP)
 	$(BIN)/python -m bench.engine_speed
+
+## sweep: run an expanded sweep, each point run or resumed, then its tables: make -j2 sweep SWEEP=runs/NAME
+SWEEP ?=
+sweep: $(STAMP)
+	@test -n "$(SWEEP)" || { echo "usage: make -j2 sweep SWEEP=runs/NAME (expand one first: granpois sweep CONFIG --out runs/NAME)" >&2; exit 2; }
+	@test -f "$(SWEEP)/Makefile" || { echo "$(SWEEP): no sweep Makefile; expand the sweep first: $(BIN)/granpois sweep CONFIG --out $(SWEEP)" >&2; exit 2; }
+	$(MAKE) -C "$(SWEEP)"
+
+## sweep-mass-flow: Q against Kn for several beta_w (thesis Figs. 3.2-3.4, sized down: a few minutes on 2 cores)
+sweep-mass-flow: $(STAMP)
+	$(BIN)/granpois sweep configs/sweep_mass_flow.toml --out runs/sweep_mass_flow
+	$(MAKE) -C runs/sweep_mass_flow
+	@echo "table: runs/sweep_mass_flow/collect.csv (Q, Kn_enskog_mean, ... per point); state: $(BIN)/granpois status runs/sweep_mass_flow"
 
 clean-cache:
 	find granpois -name '*.nbi' -delete -o -name '*.nbc' -delete

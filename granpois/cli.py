@@ -140,7 +140,8 @@ def _command_line(ctx: click.Context, run_dir: Path) -> str:
               help="Bins from each wall in the quadratic fit of the wall gradients dU/dy, dT/dy.")
 @click.option("--block", type=int, metavar="FRAMES", help="Frames per block for the error bars (default: automatic).")
 @click.option("--quiet", "-q", is_flag=True, help="Print only warnings and errors.")
-def bin_(run_dir, bins, t_from, t_to, fluct, average, smooth, wall_fit, block, quiet):
+@click.option("--plot", "plot", is_flag=True, help="Also draw fields.png and energy.png (needs granpois[plot]).")
+def bin_(run_dir, bins, t_from, t_to, fluct, average, smooth, wall_fit, block, quiet, plot):
     """Mean fields per bin, flow rate, Knudsen number, slip and wall temperature, with error bars.
 
     Writes fields.csv, energy.csv and summary.toml into RUN_DIR (replacing those of an earlier bin).
@@ -151,6 +152,10 @@ def bin_(run_dir, bins, t_from, t_to, fluct, average, smooth, wall_fit, block, q
         from .analysis import profiles
         from .analysis.binning import parse_counts
 
+        if plot:  # a missing matplotlib is reported before any work is done
+            from .plots import require_matplotlib
+
+            require_matplotlib()
         opts = profiles.BinOptions(bins=parse_counts(bins, "--bins"), t_from=t_from, t_to=t_to, fluct=fluct,
                                    average=average, smooth=smooth, wall_fit=wall_fit, block=block)
         result = profiles.compute(run_dir, opts)
@@ -168,17 +173,28 @@ def bin_(run_dir, bins, t_from, t_to, fluct, average, smooth, wall_fit, block, q
             say(f"walls {side[0]}: U_w = {pm(side + '.U_w')}, T_w = {pm(side + '.T_w')}, dU/dn = "
                 f"{pm(side + '.dUx_dn')}, dT/dn = {pm(side + '.dT_dn')}")
         click.echo(f"wrote {', '.join(p.name for p in paths)} in {run_dir}")
+        if plot:
+            from .plots import plot_bin
+
+            for png in plot_bin(run_dir):
+                click.echo(f"wrote {png}")
 
     _guarded(action)
 
 
 def _register_analysis_commands() -> None:
     """Commands defined in their own modules (each imports only click at top level)."""
+    from .cli_plot import export, plot
     from .cli_spectrum import spectrum
+    from .cli_sweep import collect, status, sweep, sweep_point
     from .cli_vdf import vdf
 
     main.add_command(spectrum)
+    for command in (sweep, sweep_point, status, collect):
+        main.add_command(command)
     main.add_command(vdf)
+    main.add_command(plot)
+    main.add_command(export)
 
 
 _register_analysis_commands()

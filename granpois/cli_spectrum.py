@@ -22,6 +22,9 @@ def _command_line(ctx: click.Context) -> str:
         if param.name == "run_dir" or ctx.get_parameter_source(param.name) != click.core.ParameterSource.COMMANDLINE:
             continue
         flag, value = param.opts[0], ctx.params[param.name]
+        if isinstance(value, bool):  # a flag (--plot)
+            parts.append(flag)
+            continue
         for v in value if param.multiple else (value,):
             parts += [flag, f"{v:g}" if isinstance(v, float) else str(v)]
     return shlex.join(parts)
@@ -47,7 +50,9 @@ def _command_line(ctx: click.Context) -> str:
               help="Peaks below this fraction of the leading power are secondary (noise), not dominant.")
 @click.option("--min-snr", type=float, default=10.0, show_default=True,
               help="A dominant mode's power is at least this many times its shot noise (randomly placed particles).")
-def spectrum(run_dir, t_from, t_to, at, grid, slices, wall_span, top, peak_fraction, min_snr):
+@click.option("--plot", "plot", is_flag=True, help="Also draw spectrum_labels.png and the (k1, k2) maps of the --at "
+              "frames (else of the last frame) (needs granpois[plot]).")
+def spectrum(run_dir, t_from, t_to, at, grid, slices, wall_span, top, peak_fraction, min_snr, plot):
     """Density-wave power spectra of a run: dominant modes per slice and a pattern label per frame.
 
     Writes spectrum_modes.csv, spectrum_keymodes.csv, spectrum_labels.csv and spectrum_summary.toml
@@ -58,6 +63,10 @@ def spectrum(run_dir, t_from, t_to, at, grid, slices, wall_span, top, peak_fract
     def action():
         from .analysis.spectrum import HEURISTIC, Options, run_spectrum
 
+        if plot:  # a missing matplotlib is reported before any work is done
+            from .plots import require_matplotlib
+
+            require_matplotlib()
         options = Options(t_from=t_from, t_to=t_to, at=tuple(at), grid=tuple(grid), slices=tuple(slices),
                           wall_span=wall_span, top=top, peak_fraction=peak_fraction, min_snr=min_snr)
         summary = run_spectrum(run_dir, options, command=command)
@@ -69,6 +78,11 @@ def spectrum(run_dir, t_from, t_to, at, grid, slices, wall_span, top, peak_fract
         for name in summary["outputs"].values():
             click.echo(f"wrote {Path(run_dir) / name}")
         click.echo(f"wrote {Path(run_dir) / 'spectrum_summary.toml'}")
+        if plot:
+            from .plots import plot_spectrum
+
+            for png in plot_spectrum(run_dir):
+                click.echo(f"wrote {png}")
 
     _guarded(action)
 

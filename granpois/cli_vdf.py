@@ -40,8 +40,9 @@ import click
 @click.option("--peak-sigma", type=float, default=5.0, show_default=True, metavar="S",
               help="Bimodal if the dip between two peaks is at least S standard errors deep.")
 @click.option("--quiet", "-q", is_flag=True, help="Print only warnings and errors.")
+@click.option("--plot", is_flag=True, help="Also draw vdf_<bin>.png and vdf_moments.png (needs granpois[plot]).")
 def vdf(run_dir, bins, nbins, t_from, t_to, fluct, block, c_range, width, threshold, min_count, peak_smooth,
-        peak_sigma, quiet):
+        peak_sigma, quiet, plot):
     """Velocity distributions P(u_i/sigma_i) per bin, kurtosis and skewness, stretched-exponential tails
     and bimodality of P(u_y), with error bars (thesis §3.3, §5.2).
 
@@ -53,6 +54,10 @@ def vdf(run_dir, bins, nbins, t_from, t_to, fluct, block, c_range, width, thresh
     command = _command_line(click.get_current_context(), run_dir)
 
     def action():
+        if plot:  # before any work: a missing matplotlib must not leave half-rewritten tables
+            from .plots import require_matplotlib
+
+            require_matplotlib()
         from .analysis import vdf as analysis
         from .analysis.binning import parse_counts
         from .errors import ConfigError
@@ -89,6 +94,11 @@ def vdf(run_dir, bins, nbins, t_from, t_to, fluct, block, c_range, width, thresh
         names = [p.name for p in paths]
         shown = ", ".join(names) if len(names) <= 10 else ", ".join(names[:3] + ["..."] + names[-3:])
         click.echo(f"wrote {shown} in {run_dir}")
+        if plot:
+            from .plots import plot_vdf
+
+            for png in plot_vdf(run_dir):
+                click.echo(f"wrote {png}")
 
     _guarded(action)
 

@@ -249,6 +249,8 @@ def load(path: str | Path, overrides: list[str] = ()) -> Config:
         raise ConfigError(f"{path}: no such config file") from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: not valid TOML: {exc}") from None
+    if isinstance(raw.get("sweep"), dict):  # a sweep config: `granpois sweep` expands [sweep]; a run is its base point
+        del raw["sweep"]
     nested = [k for k, v in raw.items() if isinstance(v, dict)]
     if nested:
         raise ConfigError(f"{path}: table [{nested[0]}] not allowed; keys are flat (e.g. e_n = 0.9)")

@@ -808,7 +808,8 @@ def _fmt(x) -> str:
     if x is None:
         return ""
     if isinstance(x, (str, np.str_)):
-        return str(x)
+        text = str(x)  # CSV quoting (RFC 4180) for text holding commas or quotes
+        return '"' + text.replace('"', '""') + '"' if ("," in text or '"' in text) else text
     if isinstance(x, (int, np.integer)):
         return str(int(x))
     return profiles._fmt(float(x))

@@ -48,8 +48,6 @@ STYLE = {
     "ytick.direction": "in",
     "xtick.top": True,
     "ytick.right": True,
-    "xtick.minor.visible": True,
-    "ytick.minor.visible": True,
     "legend.frameon": False,
     "lines.linewidth": 1.2,
     "lines.markersize": 3.5,
@@ -99,14 +97,22 @@ def figure(path: Path, kind: str):
         os.replace(tmp, path)
 
 
-def read_csv(path: Path) -> dict:
-    """A granpois CSV (`#` comment lines, then a header row): column -> array (float; strings kept as str)."""
+def read_csv(path: Path, text: str | None = None) -> dict:
+    """A granpois CSV (`#` comment lines, then a header row): column -> array (float; strings kept as str).
+
+    `text` names a free-text column: a row with more fields than the header (an unquoted comma in
+    that column) has its surplus fields joined back into it.
+    """
     with open(path, newline="") as f:
         lines = [line for line in f if not line.startswith("#")]
     rows = list(csv.reader(lines))
     if not rows:
         return {}
     names, body = rows[0], rows[1:]
+    if text in names:
+        k = names.index(text)
+        extra = lambda r: len(r) - len(names)  # noqa: E731
+        body = [r[:k] + [",".join(r[k:k + extra(r) + 1])] + r[k + extra(r) + 1:] if extra(r) > 0 else r for r in body]
     cols = list(zip(*body)) if body else [()] * len(names)
     out = {}
     for name, col in zip(names, cols):
@@ -157,7 +163,13 @@ def errorbar(ax, x, y, err, **kw):
     return ax.errorbar(x, y, yerr=err, **kw)
 
 
+def minor(*axes):
+    """Minor ticks on line plots (off by default: on maps and colour bars they cost time and say nothing)."""
+    for ax in axes:
+        ax.minorticks_on()
+
+
 def colorbar(fig, mappable, ax, label: str):
-    cb = fig.colorbar(mappable, ax=ax, shrink=0.9, pad=0.01)
+    cb = fig.colorbar(mappable, ax=ax, shrink=0.85, pad=0.01)
     cb.set_label(label)
     return cb

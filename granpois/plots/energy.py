@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._common import LABEL, figure, read_csv
+from ._common import LABEL, figure, minor, read_csv
 
 
 def _from_run(run_dir: Path):
@@ -51,5 +51,6 @@ def draw(run_dir: Path) -> list:
             ax.legend(loc="best")
         ax.set_xlabel(LABEL["t"])
         ax.set_ylabel(LABEL["E"])
+        minor(ax)
         ax.set_xlim(t[0], t[-1] if t[-1] > t[0] else t[0] + 1.0)
     return [out]

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._common import LABEL, colorbar, errorbar, figure, read_csv
+from ._common import LABEL, colorbar, errorbar, figure, minor, read_csv
 
 FIELDS = ("Ux", "T", "nu")
 COMPONENT_STYLE = {"Txx": ("--", r"$T_{xx}$"), "Tyy": (":", r"$T_{yy}$"), "Tzz": ("-.", r"$T_{zz}$")}
@@ -19,10 +19,11 @@ COMPONENT_STYLE = {"Txx": ("--", r"$T_{xx}$"), "Tyy": (":", r"$T_{yy}$"), "Tzz":
 
 def _box(run_dir: Path):
     from ..config import load
+    from ..errors import GranpoisError
 
     try:
         return load(Path(run_dir) / "config.toml").box
-    except Exception:  # noqa: BLE001 - a table without its config still plots, without the wall lines
+    except (OSError, GranpoisError):  # a table without its config still plots, with the axes the data give
         return None
 
 
@@ -41,6 +42,7 @@ def _profiles(fig, table: dict, coord: str, box_len, title: str | None = None) -
         ax.set_ylabel(LABEL[name])
         if box_len is not None:
             ax.set_xlim(0.0, box_len)
+        minor(ax)
     if title:
         fig.suptitle(title)
 
@@ -110,6 +112,7 @@ def draw(run_dir: Path) -> list:
         for ax, name in zip(axes, FIELDS):
             ax.set_xlabel(r"$y/d$, $z/d$")
             ax.set_ylabel(LABEL[name])
+            minor(ax)
         axes[0].legend(loc="best")
     paths.append(prof)
     return paths

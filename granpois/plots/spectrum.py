@@ -7,9 +7,10 @@ reference slice, with the --min-snr line above which a mode can be dominant.
 
 spectrum_<t>_<plane>.png per frame: for each slice of the plane, the number density (top) and the
 folded power P(k1, k2) (eq. 5.1, log colour scale, (0,0) removed) with the dominant modes circled.
-The frames are those stored in spectrum.h5 (`spectrum --at T`); without it, or for `plot --at T`,
-the spectra are recomputed here from run.h5 with the layout and options spectrum_summary.toml
-records, by the analysis' own functions (so the maps are the analysis', not a second implementation).
+The frames are those stored in spectrum.h5 (`spectrum --at T`). Without it (or if it is older than
+the last `spectrum`: the last frame analysed), or for `plot --at T`, the spectra are recomputed here
+from run.h5 with the layout and options spectrum_summary.toml records, by the analysis' own
+functions (so the maps are the analysis', not a second implementation).
 """
 
 from __future__ import annotations
@@ -75,6 +76,19 @@ def _draw_labels(run_dir: Path, summary: dict, out: Path) -> bool:
             bottom.legend(loc="upper left", ncols=3, fontsize=7)
         bottom.set_xlabel(LABEL["t"])
     return True
+
+
+def _h5_is_current(path: Path, summary: dict) -> bool:
+    """spectrum.h5 exists and comes from the same invocation as spectrum_summary.toml (a later `spectrum`
+    without --at leaves an older spectrum.h5 in place)."""
+    import h5py
+
+    if not path.exists():
+        return False
+    with h5py.File(path, "r", locking=False) as f:
+        command = f.attrs.get("command", "")
+    command = command.decode() if isinstance(command, bytes) else str(command)
+    return command == summary.get("spectrum", {}).get("command")
 
 
 def _frames_from_h5(path: Path) -> list:
@@ -154,8 +168,9 @@ def _draw_frame(run_dir: Path, t: float, label: str, slices: dict, opts: dict, d
                 dens_ax.set_aspect("equal")
                 dens_ax.set_xlabel(LABEL[a1])
                 dens_ax.set_ylabel(LABEL[a2])
-                where = "" if not s["normal"] else f" ${s['lo']:.3g} \\leq {s['normal']}/d < {s['hi']:.3g}$"
-                dens_ax.set_title(f"{name}:{where}")
+                where = (f"{name}: ${s['lo']:.3g} \\leq {s['normal']}/d < {s['hi']:.3g}$" if s["normal"]
+                         else "the whole $x$-$y$ domain")
+                dens_ax.set_title(where)
                 colorbar(fig, mesh, dens_ax, r"$\nu$ (cell)")
                 folded = np.asarray(s["folded"], dtype=np.float64)
                 k1max, k2max = min(folded.shape[0] - 1, KMAX), min(folded.shape[1] - 1, KMAX)
@@ -195,7 +210,7 @@ def draw(run_dir: Path, at=()) -> list:
         return paths
     if at:
         frames = _frames_computed(run_dir, summary, at)
-    elif (run_dir / "spectrum.h5").exists():
+    elif _h5_is_current(run_dir / "spectrum.h5", summary):
         frames = _frames_from_h5(run_dir / "spectrum.h5")
     else:  # the last analysed frame
         frames = _frames_computed(run_dir, summary, [summary.get("spectrum", {}).get("last_time", np.inf)])

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._common import AXES, LABEL, colorbar, errorbar, figure, read_csv, read_toml
+from ._common import AXES, LABEL, colorbar, errorbar, figure, minor, read_csv, read_toml
 
 NOT_BINS = ("vdf_moments.csv", "vdf_tails.csv")
 METHOD_STYLE = {"direct": ("-", "C3", "direct fit"), "double_log": ("--", "C0", "double-log fit")}
@@ -86,6 +86,7 @@ def _draw_bin(path: Path, out: Path, title: str, label: str, tails: dict) -> Non
                 if row == 0:
                     ax.set_xlim(max(lo, -5.0), min(hi, 5.0))
                     ax.set_ylim(bottom=0.0)
+                    minor(ax)
                 else:
                     ax.set_yscale("log")
                     ax.set_xlim(lo, hi)
@@ -118,6 +119,7 @@ def _draw_moments(run_dir: Path, out: Path) -> bool:
             for ax in axes:
                 ax.set_xlabel(LABEL["y"])
                 ax.legend(loc="best")
+                minor(ax)
         return True
     ys, zs = np.unique(table["y"]), np.unique(table["z"])
     with figure(out, "moments_map") as fig:
@@ -136,6 +138,7 @@ def _draw_moments(run_dir: Path, out: Path) -> bool:
                 axes[i, j].set_ylabel(LABEL["z"])
                 symbol = "s" if i == 0 else r"\kappa"
                 colorbar(fig, mesh, axes[i, j], f"${symbol}_{comp}$")
+        fig.suptitle(r"skewness $s_i$ (top; 0 for a Gaussian) and kurtosis $\kappa_i$ (bottom; 3) per bin (eqs. 3.5-3.6)")
     return True
 
 
@@ -143,7 +146,7 @@ def draw(run_dir: Path) -> list:
     """vdf_<bin>.png per distribution file and vdf_moments.png; [] if vdf has not been run."""
     run_dir = Path(run_dir)
     summary = read_toml(run_dir / "vdf_summary.toml")
-    tails = read_csv(run_dir / "vdf_tails.csv") if (run_dir / "vdf_tails.csv").exists() else {}
+    tails = read_csv(run_dir / "vdf_tails.csv", text="status") if (run_dir / "vdf_tails.csv").exists() else {}
     paths = []
     for label, path, title in _bins(run_dir, summary):
         out = path.with_suffix(".png")
