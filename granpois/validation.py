@@ -281,34 +281,61 @@ def kappa_tau(e: float, dim: int) -> float:
     return (1 - e * e) / dim * (1 + 3 * a2 / 16) / (1 - a2 / 16)
 
 
-def _haff_check(dim: int, n: int, nu: float, e: float, replicas: int, tau_lo: float, tau_hi: float) -> Check:
-    slopes = []
+@functools.lru_cache(maxsize=4)
+def _cooling_runs(dim: int, n: int, nu: float, e: float, replicas: int, tau_hi: float):
+    """Replica HCS runs: per replica the arrays (tau, t, T) sampled every collision per particle."""
+    runs = []
     for seed in range(1, replicas + 1):
         s = _periodic(dim, n, nu, e_n=e, seed=seed)
-        taus, logT = [], []
-        step = 1.0
-        tau = 0.0
-        while tau < tau_hi:
-            _advance(s, pairs=int(step * s.n / 2))
-            tau = 2 * int(s.counts[codes.C_PAIR]) / s.n
-            if tau >= tau_lo:
-                taus.append(tau)
-                logT.append(math.log(_temperature(s)))
-        slopes.append(-np.polyfit(taus, logT, 1)[0])
-    measured = float(np.mean(slopes))
-    err = float(np.std(slopes, ddof=1) / math.sqrt(replicas))
-    expected = kappa_tau(e, dim)
-    return Check(f"haff_{dim}d_e{e}", f"{dim}D periodic HCS, e = {e}, nu = {nu}, N = {s.n} "
-                 f"(box {s.box[0]:.0f} d, below the shear-instability size), t_c = 0",
-                 f"{replicas} replicas, fit ln T over {tau_lo} <= tau <= {tau_hi} collisions per particle",
-                 measured, err, expected, math.hypot(0.02 * expected, 3 * err),
-                 "Haff's law in collision-number form, kappa_tau = (1-e^2)/D (1+3a2/16)/(1-a2/16) (anchors §2.1, "
-                 "H1): 2 % for velocity correlations at nu = 0.1, +3 standard errors over replicas").judge()
+        rows = []
+        while not rows or rows[-1][0] < tau_hi:
+            _advance(s, pairs=s.n // 2)
+            rows.append((2 * int(s.counts[codes.C_PAIR]) / s.n, s.t, _temperature(s)))
+        runs.append(np.array(rows))
+    return s.n, float(s.box[0]), runs
+
+
+def _haff_check(dim: int, n: int, nu: float, e: float, replicas: int, tau_lo: float, tau_hi: float,
+                form: str = "collisions") -> Check:
+    n, box, runs = _cooling_runs(dim, n, nu, e, replicas, tau_hi)
+    fits = []
+    for rows in runs:
+        use = rows[rows[:, 0] >= tau_lo]
+        if form == "collisions":
+            fits.append(-np.polyfit(use[:, 0], np.log(use[:, 2]), 1)[0])
+        else:  # Haff: sqrt(T0/T) = 1 + t/t0 with T0 = 1 (the start is scaled to T0 exactly)
+            fits.append(1.0 / np.polyfit(use[:, 1], 1.0 / np.sqrt(use[:, 2]), 1)[0])
+    measured = float(np.mean(fits))
+    err = float(np.std(fits, ddof=1) / math.sqrt(replicas))
+    case = (f"{dim}D periodic HCS, e = {e}, nu = {nu}, N = {n} (box {box:.0f} d, below the shear-instability "
+            f"size), t_c = 0")
+    run = f"{replicas} replicas, fit over {tau_lo} <= tau <= {tau_hi} collisions per particle"
+    if form == "collisions":
+        return Check(f"haff_{dim}d_e{e}", case, run + " (ln T against tau)", measured, err, kappa_tau(e, dim),
+                     math.hypot(0.02 * kappa_tau(e, dim), 3 * err),
+                     "Haff's law in collision-number form, kappa_tau = (1-e^2)/D (1+3a2/16)/(1-a2/16) (anchors "
+                     "§2.1, H1): 2 % for velocity correlations at nu = 0.1, +3 standard errors over replicas").judge()
+    a2 = sonine_a2(e, dim)
+    expected = 2 * dim / ((1 - e * e) * enskog_frequency(nu, dim, 1.0) * (1 + 3 * a2 / 16))
+    return Check(f"haff_time_{dim}d_e{e}", case, run + " (T^-1/2 against t)", measured, err, expected,
+                 math.hypot(0.03 * expected, 3 * err),
+                 "Haff's law T = T0/(1+t/t0)^2, t0 = 2D/[(1-e^2) omega_E(T0)(1+3a2/16)] (anchors §2.1, H2): 3 % "
+                 "for the Enskog g(d) and velocity correlations, +3 standard errors over replicas").judge()
 
 
 @check(quick=True)
 def check_haff_2d() -> Check:
     return _haff_check(2, 220, 0.1, 0.9, 20, 5.0, 40.0)
+
+
+@check(quick=False)
+def check_haff_time_2d() -> Check:
+    return _haff_check(2, 220, 0.1, 0.9, 20, 5.0, 40.0, form="time")
+
+
+@check(quick=False)
+def check_haff_time_3d() -> Check:
+    return _haff_check(3, 1100, 0.1, 0.9, 20, 5.0, 40.0, form="time")
 
 
 @check(quick=False)
