@@ -350,7 +350,7 @@ def _argmin_zoom(f, lo: float, hi: float, rounds: int = 3, k: int = 17):
             return None
         j = min(max(j, 1), k - 2)
         lo, hi = x[j - 1], x[j + 1]
-    (x0, x1, x2), (v0, v1, v2) = x[j - 1:j + 2], v[j - 1:j + 2]
+    (x0, x1), (v0, v1, v2) = x[j - 1:j + 1], v[j - 1:j + 2]  # a parabola through three equally spaced points
     den = v0 - 2 * v1 + v2
     return float(x1 + 0.5 * (x1 - x0) * (v0 - v2) / den) if den > 0 else float(x1)
 

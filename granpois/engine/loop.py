@@ -12,7 +12,7 @@ from numba import njit
 from .calendar import heap_build, heap_update
 from .cells import cell_insert, cell_remove, flat_cell
 from .codes import (A_TNOW, C_CROSS, C_EVENTS, C_LOG, C_PAIR, C_SORT_AT, C_STALE, C_WALL, CROSS, EV_KIND, EV_PARTNER,
-                    EV_PCOUNT, NONE, P_G, P_SORT_EVERY, PAIR, ST_COLLISION_LIMIT, ST_MAX_EVENTS, ST_NO_EVENTS,
+                    EV_PCOUNT, P_G, P_SORT_EVERY, PAIR, ST_COLLISION_LIMIT, ST_MAX_EVENTS, ST_NO_EVENTS,
                     ST_NONFINITE, ST_PAST_EVENT, ST_REACHED, WALL)
 from .collide import collide_pair, collide_wall, move_to
 from .predict import predict
