@@ -22,9 +22,9 @@ def _fail(message: str, code: int) -> None:
 
 
 def _guarded(action):
-    """Run an action, turning granpois errors into one line and an exit code."""
-    from .errors import ConfigError, GranpoisError, RunDirError
-    from .simulation import Interrupted
+    """Run an action, turning granpois errors into one line and an exit code (imports nothing heavy,
+    so the analysis commands in their own modules use it too)."""
+    from .errors import ConfigError, GranpoisError, Interrupted, RunDirError
 
     try:
         return action()

@@ -15,18 +15,6 @@ import click
 FAMILIES = ("fields", "energy", "vdf", "spectrum", "snapshot")
 
 
-def _guarded(action):
-    """Run an action, turning granpois errors into one line and an exit code (as granpois.cli does)."""
-    from .cli import EXIT_ERROR, EXIT_USAGE, _fail
-    from .errors import ConfigError, GranpoisError, RunDirError
-
-    try:
-        return action()
-    except (ConfigError, RunDirError) as exc:
-        _fail(str(exc), EXIT_USAGE)
-    except GranpoisError as exc:
-        _fail(str(exc), EXIT_ERROR)
-
 
 def _is_sweep(path: Path) -> bool:
     return any(path.glob("*/config.toml")) or any(path.glob("*/*/config.toml")) or any(path.glob("*/*/*/config.toml"))
@@ -85,6 +73,8 @@ def plot(path, only, at, colour, x_key, y_key, by_key, logx, logy):
             click.echo(f"note: {text}", err=True)
         click.echo(f"wrote {out}")
 
+    from .cli import _guarded
+
     _guarded(action)
 
 
@@ -107,5 +97,7 @@ def export(run_dir, fmt, every, t_from, t_to, out):
 
         path, frames = exporter.export(run_dir, fmt, every=every, t_from=t_from, t_to=t_to, out=out)
         click.echo(f"wrote {path} ({frames} frames)")
+
+    from .cli import _guarded
 
     _guarded(action)

@@ -7,7 +7,6 @@ Only click is imported here; numpy, h5py and the analysis load when the command 
 from __future__ import annotations
 
 import shlex
-import sys
 from pathlib import Path
 
 import click
@@ -84,18 +83,7 @@ def spectrum(run_dir, t_from, t_to, at, grid, slices, wall_span, top, peak_fract
             for png in plot_spectrum(run_dir):
                 click.echo(f"wrote {png}")
 
+    from .cli import _guarded
+
     _guarded(action)
 
-
-def _guarded(action):
-    """Run an action, turning granpois errors into one line and an exit code (as granpois.cli does)."""
-    from .errors import ConfigError, GranpoisError, RunDirError
-
-    try:
-        return action()
-    except (ConfigError, RunDirError) as exc:
-        click.echo(f"granpois: error: {exc}", err=True)
-        sys.exit(EXIT_USAGE)
-    except GranpoisError as exc:
-        click.echo(f"granpois: error: {exc}", err=True)
-        sys.exit(EXIT_ERROR)

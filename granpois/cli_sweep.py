@@ -17,18 +17,10 @@ import click
 
 
 def _guarded(action):
-    """Run an action, turning granpois errors into one line and an exit code (as granpois.cli does, without
-    importing the engine: a finished sweep point must cost no more than starting Python)."""
-    from .errors import ConfigError, GranpoisError, RunDirError
+    """granpois.cli's error handling; it imports nothing heavy, so a finished sweep point stays cheap."""
+    from .cli import _guarded as guarded
 
-    try:
-        return action()
-    except (ConfigError, RunDirError) as exc:
-        click.echo(f"granpois: error: {exc}", err=True)
-        sys.exit(2)
-    except GranpoisError as exc:
-        click.echo(f"granpois: error: {exc}", err=True)
-        sys.exit(1)
+    return guarded(action)
 
 
 @click.command("sweep")

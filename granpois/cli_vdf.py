@@ -100,18 +100,7 @@ def vdf(run_dir, bins, nbins, t_from, t_to, fluct, block, c_range, width, thresh
             for png in plot_vdf(run_dir):
                 click.echo(f"wrote {png}")
 
+    from .cli import _guarded
+
     _guarded(action)
 
-
-def _guarded(action):
-    """Run an action, turning granpois errors into one line and an exit code (as granpois.cli does,
-    without importing the engine)."""
-    from .cli import EXIT_ERROR, EXIT_USAGE, _fail
-    from .errors import ConfigError, GranpoisError, RunDirError
-
-    try:
-        return action()
-    except (ConfigError, RunDirError) as exc:
-        _fail(str(exc), EXIT_USAGE)
-    except GranpoisError as exc:
-        _fail(str(exc), EXIT_ERROR)

@@ -240,15 +240,20 @@ def parse_override(text: str) -> tuple[str, object]:
         return key, value
 
 
-def load(path: str | Path, overrides: list[str] = ()) -> Config:
-    """Read a TOML config file, apply `--set` overrides, validate."""
-    path = Path(path)
+def read_toml(path: Path) -> dict:
+    """The raw TOML of a config file; a missing or malformed file is a ConfigError naming it."""
     try:
-        raw = tomllib.loads(path.read_text())
+        return tomllib.loads(Path(path).read_text())
     except FileNotFoundError:
         raise ConfigError(f"{path}: no such config file") from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: not valid TOML: {exc}") from None
+
+
+def load(path: str | Path, overrides: list[str] = ()) -> Config:
+    """Read a TOML config file, apply `--set` overrides, validate."""
+    path = Path(path)
+    raw = read_toml(path)
     if isinstance(raw.get("sweep"), dict):  # a sweep config: `granpois sweep` expands [sweep]; a run is its base point
         del raw["sweep"]
     nested = [k for k, v in raw.items() if isinstance(v, dict)]

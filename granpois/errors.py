@@ -15,3 +15,7 @@ class RunDirError(GranpoisError, FileExistsError):
 
 class EngineError(GranpoisError, RuntimeError):
     """The event loop stopped on a status code: overlap, non-finite value, inelastic collapse."""
+
+
+class Interrupted(Exception):
+    """SIGTERM or Ctrl-C: a checkpoint was written; the run can be resumed (exit code 75)."""

@@ -19,7 +19,7 @@ from . import __version__
 from .config import Config
 from .config import load as load_config
 from .engine import codes
-from .errors import EngineError, RunDirError
+from .errors import EngineError, Interrupted, RunDirError  # noqa: F401 - Interrupted is part of this API
 from .progress import Progress
 
 CHUNK_WALL_S = 0.25
@@ -40,10 +40,6 @@ OBSERVABLES = {  # name: (shape given dim, dtype), as stored under /observables
     "virial": (lambda dim: (dim, dim), np.float64),
     "path_length": (lambda dim: (), np.float64),
 }
-
-
-class Interrupted(Exception):
-    """SIGTERM or Ctrl-C: a checkpoint was written; the run can be resumed."""
 
 
 class Run:

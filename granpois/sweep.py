@@ -48,7 +48,7 @@ import time
 from pathlib import Path
 
 from . import config as _config
-from .config import tomllib
+from .config import read_toml, tomllib
 from .errors import ConfigError, RunDirError
 
 INDEX = "index.csv"
@@ -184,12 +184,7 @@ def read(path: str | Path, overrides: list[str] = ()) -> Sweep:
     """Read a sweep config (base keys + [sweep]) and resolve every point; nothing is written."""
     path = Path(path)
     where = str(path)
-    try:
-        raw = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: no such config file") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not valid TOML: {exc}") from None
+    raw = read_toml(path)
     spec = raw.pop("sweep", None)
     nested = [k for k, v in raw.items() if isinstance(v, dict)]
     if nested:
