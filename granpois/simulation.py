@@ -42,6 +42,13 @@ OBSERVABLES = {  # name: (shape given dim, dtype), as stored under /observables
 }
 
 
+# What granpois writes into a run directory (the run and its derived tables); --force removes these
+# and nothing else, so a mistaken --out never deletes a user's own files.
+RUN_OUTPUTS = ("run.h5", "checkpoint.h5", "checkpoint.prev.h5", "checkpoint.h5.tmp", "log.txt", "config.toml",
+               "fields.csv", "energy.csv", "summary.toml", "vdf_*.csv", "vdf_summary.toml", "spectrum_*.csv",
+               "spectrum.h5", "spectrum_summary.toml", "*.png", "*.xyz", "*.gsd")
+
+
 class Run:
     """A run directory and its live engine state."""
 
@@ -64,8 +71,9 @@ class Run:
             raise RunDirError(f"{run_dir}: already exists; use --force to overwrite or `granpois resume {run_dir}`")
         system = initial_system(config)  # validates the lattice before anything is written
         run_dir.mkdir(parents=True, exist_ok=True)
-        for name in ("run.h5", "checkpoint.h5", "checkpoint.prev.h5", "log.txt"):
-            (run_dir / name).unlink(missing_ok=True)
+        for pattern in RUN_OUTPUTS:  # --force: nothing of the old run may be mistaken for the new one
+            for path in run_dir.glob(pattern):
+                path.unlink()
         (run_dir / "config.toml").write_text(config.to_toml())
         dim = config.dim
         h5md.create(run_dir / "run.h5", n=system.n, dim=dim, edges=config.box, walls=config.walls,

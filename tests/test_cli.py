@@ -58,7 +58,11 @@ def test_existing_run_is_not_overwritten_without_force(small_config, tmp_path):
     assert CliRunner().invoke(main, args).exit_code == 0
     result = CliRunner().invoke(main, args)
     assert result.exit_code == 2 and "already exists" in result.output and "--force" in result.output
+    (out / "fields.csv").write_text("old analysis")
+    (out / "notes.txt").write_text("the user's own file")
     assert CliRunner().invoke(main, args + ["--force"]).exit_code == 0
+    assert not (out / "fields.csv").exists()  # no table of the old run survives next to the new one
+    assert (out / "notes.txt").read_text() == "the user's own file"
 
 
 @pytest.mark.parametrize("override, needle", [
