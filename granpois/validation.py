@@ -38,9 +38,13 @@ class Check:
     why: str
     passed: bool = False
     wall_s: float = 0.0
+    one_sided: bool = False  # pass when measured >= expected (a significance), not |measured - expected| <= tol
 
     def judge(self) -> "Check":
-        self.passed = bool(abs(self.measured - self.expected) <= self.tolerance)
+        if self.one_sided:
+            self.passed = bool(self.measured >= self.expected)
+        else:
+            self.passed = bool(abs(self.measured - self.expected) <= self.tolerance)
         return self
 
 
@@ -376,6 +380,81 @@ def check_sonine_a2_2d() -> Check:
     return _sonine_check(2, 650, 0.01, 0.5, 20, 10.0, 30.0)
 
 
+# --- elastic Poiseuille flow (anchors §4) ------------------------------------------------------
+POISEUILLE = dict(geometry="channel", nu=0.02, W_d=190.0, L_W=100.0 / 190.0, e_n=1.0, e_w=1.0, beta_w=0.0,
+                  t_c=0.0, t_end=60000.0, frame_dt=2.0, checkpoint_dt=1e9, checkpoint_wall_s=1e9)
+POISEUILLE_FROM = 1500.0  # E(t) is steady from t ~ 1200 on
+
+
+@functools.lru_cache(maxsize=1)
+def _poiseuille():
+    """The anchors' P1/P2 channel (2D, nu = 0.02, W = 190, L = 100, beta_w = 0, elastic), run and binned.
+
+    Returns (y from the centreline, profiles dict, errors dict, lambda_0, T_centre, n_mean) restricted to
+    the fit region |y| <= W/2 - 2 lambda, where the Knudsen layers have decayed.
+    """
+    import tempfile
+    from pathlib import Path
+
+    from .analysis import profiles
+    from .simulation import Run
+
+    with tempfile.TemporaryDirectory(prefix="granpois-validate-") as tmp:
+        run_dir = Path(tmp) / "run"
+        Run.create(from_dict(POISEUILLE), run_dir).advance(quiet=True)
+        r = profiles.compute(run_dir, profiles.BinOptions(bins=(38,), t_from=POISEUILLE_FROM))
+    W = POISEUILLE["W_d"]
+    y = r.coords["y"] - W / 2
+    n_mean = float(np.mean(r.fields["nu"])) / (math.pi / 4)
+    lam = 1.0 / (2 * math.sqrt(2) * n_mean)  # dilute hard-disk mean free path (anchors §1.4)
+    keep = np.abs(y) <= W / 2 - 2 * lam
+    fields = {k: np.asarray(v)[keep] for k, v in r.fields.items()}
+    errors = {k: np.asarray(v)[keep] for k, v in r.errors.items()}
+    t_centre = float(np.mean(np.asarray(r.fields["T"])[np.abs(y) < lam]))
+    return y[keep], fields, errors, lam, t_centre, n_mean
+
+
+def _weighted_fit(columns, values, errors):
+    """Weighted least squares: coefficients and their standard errors."""
+    A = np.vstack(columns).T
+    w = 1.0 / np.asarray(errors) ** 2
+    cov = np.linalg.inv(A.T @ (A * w[:, None]))
+    return cov @ (A.T @ (w * values)), np.sqrt(np.diag(cov))
+
+
+@check(quick=False)
+def check_poiseuille_bimodality() -> Check:
+    """The temperature has a local minimum at the centre: T/T_c = 1 + a y*^2 - b y*^4 with a > 0."""
+    y, f, e, lam, t_c, _ = _poiseuille()
+    ys = y / lam
+    (c0, c2, c4), (d0, d2, d4) = _weighted_fit([np.ones_like(ys), ys ** 2, ys ** 4], f["T"], e["T"])
+    g_star = lam / (2 * t_c)  # g = 1; v0^2 = 2 T_c
+    bgk = 5.0 * g_star ** 2
+    return Check("poiseuille_bimodality", "2D channel, elastic, nu = 0.02, W = 190 d, L = 100 d, beta_w = 0 "
+                 f"(anchors §4.3 P2); g* = g lambda0 / (2 T_c) = {g_star:.4f}",
+                 f"t = 0 .. {POISEUILLE['t_end']:g}, binned from t = {POISEUILLE_FROM:g} in 38 bins; fit over "
+                 f"|y| <= W/2 - 2 lambda0; a/T_c = {c2 / c0:.3g} +- {d2 / c0:.2g} (BGK: 5 g*^2 = {bgk:.3g})",
+                 c2 / d2, 1.0, 5.0, 0.0,
+                 "a local temperature minimum at the centre (the bimodal profile of Tij & Santos; Navier-Stokes has "
+                 "a single maximum): the quadratic coefficient must be positive at >= 5 standard errors (anchors "
+                 "§4.3 P2 (i)); measured is its significance a/sigma_a, passing at >= 5", one_sided=True).judge()
+
+
+@check(quick=False)
+def check_poiseuille_viscosity() -> Check:
+    """Viscosity from the bulk curvature of U(y) against the dilute hard-disk value."""
+    y, f, e, lam, t_c, n_mean = _poiseuille()
+    (u0, c2), (du0, dc2) = _weighted_fit([np.ones_like(y), y ** 2], f["Ux"], e["Ux"])
+    eta = n_mean / (2 * -c2)  # u = u0 - rho g y^2 / (2 eta), rho = n (m = 1), g = 1
+    eta0 = 0.5 * math.sqrt(t_c / math.pi) * 1.022  # first Sonine x the higher-order factor (anchors §4.1)
+    return Check("poiseuille_viscosity", "2D channel, elastic, nu = 0.02, W = 190 d, L = 100 d, beta_w = 0 "
+                 "(anchors §4.3 P1)", f"as poiseuille_bimodality; fit U = u0 - rho g y^2 / (2 eta) over "
+                 f"|y| <= W/2 - 2 lambda0 (lambda0 = {lam:.1f} d)", eta / eta0, eta / eta0 * dc2 / abs(c2), 1.0,
+                 math.hypot(0.05, 3 * eta / eta0 * dc2 / abs(c2)),
+                 "dilute hard-disk viscosity eta0 = (1/2d) sqrt(mT/pi) x 1.022 (anchors §4.1, P1): 5 % for the "
+                 "higher Sonine and Enskog corrections (~2 % each), +3 standard errors").judge()
+
+
 # --- TC model and collapse (anchors §6) ------------------------------------------------------
 def _tc_fraction_check(omega_tc: float) -> Check:
     """Fraction of collisions the TC rule makes elastic, against 1 - exp(-2 omega t_c)."""
@@ -456,8 +535,10 @@ def report(results: list[Check]) -> str:
              "| check | case | run | measured ± error | expected | tolerance | pass | wall s |",
              "|---|---|---|---|---|---|---|---|"]
     for r in results:
-        lines.append(f"| `{r.name}` | {r.case} | {r.run} | {r.measured:.6g} ± {r.error:.2g} | {r.expected:.6g} | "
-                     f"{r.tolerance:.3g} | {'pass' if r.passed else '**FAIL**'} | {r.wall_s:.1f} |")
+        expected = f">= {r.expected:.6g}" if r.one_sided else f"{r.expected:.6g}"
+        tolerance = "(one-sided)" if r.one_sided else f"{r.tolerance:.3g}"
+        lines.append(f"| `{r.name}` | {r.case} | {r.run} | {r.measured:.6g} ± {r.error:.2g} | {expected} | "
+                     f"{tolerance} | {'pass' if r.passed else '**FAIL**'} | {r.wall_s:.1f} |")
     lines += ["", "## Why each tolerance is that size", ""]
     lines += [f"- `{r.name}`: {r.why}." for r in results]
     return "\n".join(lines) + "\n"

@@ -35,3 +35,10 @@ def test_report_lists_every_check_with_its_tolerance_reason():
     assert "- `x`: because." in text
     failed = validation.Check("y", "c", "r", 2.0, 0.1, 1.0, 0.5, "w").judge()
     assert not failed.passed and "**FAIL**" in validation.report([failed])
+
+
+def test_one_sided_checks_pass_at_or_above_the_bar():
+    low = validation.Check("s", "c", "r", 4.9, 1.0, 5.0, 0.0, "w", one_sided=True).judge()
+    high = validation.Check("s", "c", "r", 5.1, 1.0, 5.0, 0.0, "w", one_sided=True).judge()
+    assert not low.passed and high.passed
+    assert "| >= 5 | (one-sided) | pass |" in validation.report([high])
