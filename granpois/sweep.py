@@ -591,12 +591,11 @@ class _Stop(Exception):
     """SIGTERM or SIGINT outside the engine loop (while opening a run or analysing it)."""
 
 
-class _Prefixed(io.TextIOBase):
-    """stderr with every line prefixed by the point's name (make -j interleaves points); never a TTY, so
-    the run prints plain status lines instead of a progress bar."""
+class _TextSink(io.TextIOBase):
+    """A text-only, never-a-TTY stream around another one (so runs print plain status lines)."""
 
-    def __init__(self, stream, prefix: str):
-        self.stream, self.prefix, self.pending = stream, prefix, ""
+    def __init__(self, stream):
+        self.stream = stream
 
     @property
     def encoding(self):
@@ -611,6 +610,20 @@ class _Prefixed(io.TextIOBase):
     def write(self, text: str) -> int:
         if not isinstance(text, str):  # click probes streams with write(b""): say "text only"
             raise TypeError("write() argument must be str")
+        return self._write(text)
+
+    def flush(self) -> None:
+        self.stream.flush()
+
+
+class _Prefixed(_TextSink):
+    """stderr with every line prefixed by the point's name (make -j interleaves points)."""
+
+    def __init__(self, stream, prefix: str):
+        super().__init__(stream)
+        self.prefix, self.pending = prefix, ""
+
+    def _write(self, text: str) -> int:
         self.pending += text
         *lines, self.pending = self.pending.split("\n")
         for line in lines:
@@ -772,28 +785,16 @@ def _short_of_end(sim) -> bool:
     return before_t and before_pairs
 
 
-class _Tee(io.TextIOBase):
+class _Tee(_TextSink):
+    """Passes text through and keeps it (the analysis' error line is read from it)."""
+
     def __init__(self, stream):
-        self.stream, self.lines = stream, []
+        super().__init__(stream)
+        self.lines = []
 
-    @property
-    def encoding(self):
-        return getattr(self.stream, "encoding", "utf-8")
-
-    def isatty(self) -> bool:
-        return False
-
-    def writable(self) -> bool:
-        return True
-
-    def write(self, text: str) -> int:
-        if not isinstance(text, str):
-            raise TypeError("write() argument must be str")
+    def _write(self, text: str) -> int:
         self.lines.append(text)
         return self.stream.write(text)
-
-    def flush(self) -> None:
-        self.stream.flush()
 
 
 def _run_analysis(point_dir: Path, analysis: str, args: str) -> tuple[int, str | None]:

@@ -97,6 +97,17 @@ def _wait_for_running(proc, run_dir, t_min):
     raise AssertionError("run did not progress")
 
 
+def _resume_and_compare(run_dir, reference):
+    """`granpois resume` to the end; the run must end bitwise equal to the uninterrupted reference."""
+    res = subprocess.run([sys.executable, "-m", "granpois", "resume", str(run_dir), "-q"], capture_output=True,
+                         text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    assert_same_state(final_state(reference), final_state(run_dir))
+    with h5py.File(run_dir / "run.h5") as f, h5py.File(reference / "run.h5") as g:
+        np.testing.assert_array_equal(f["particles/all/position/time"][()], g["particles/all/position/time"][()])
+        np.testing.assert_array_equal(f["particles/all/position/value"][-1], g["particles/all/position/value"][-1])
+
+
 LONG = {**KEYS, "t_end": 400.0, "checkpoint_dt": 20.0, "frame_dt": 5.0}
 
 
@@ -120,13 +131,7 @@ def test_signal_checkpoints_exits_75_and_resumes_bitwise(long_reference, tmp_pat
     assert "granpois resume" in err
     t_stop = Run.open(run_dir).system.t
     assert 25.0 <= t_stop < 400.0
-    res = subprocess.run([sys.executable, "-m", "granpois", "resume", str(run_dir), "-q"], capture_output=True,
-                         text=True, timeout=300)
-    assert res.returncode == 0, res.stderr
-    assert_same_state(final_state(long_reference), final_state(run_dir))
-    with h5py.File(run_dir / "run.h5") as f, h5py.File(long_reference / "run.h5") as g:
-        np.testing.assert_array_equal(f["particles/all/position/time"][()], g["particles/all/position/time"][()])
-        np.testing.assert_array_equal(f["particles/all/position/value"][-1], g["particles/all/position/value"][-1])
+    _resume_and_compare(run_dir, long_reference)
 
 
 def test_sigkill_resumes_from_last_checkpoint(long_reference, tmp_path):
@@ -137,9 +142,4 @@ def test_sigkill_resumes_from_last_checkpoint(long_reference, tmp_path):
     _wait_for_running(proc, run_dir, 45.0)
     os.kill(proc.pid, signal.SIGKILL)
     proc.communicate()
-    res = subprocess.run([sys.executable, "-m", "granpois", "resume", str(run_dir), "-q"], capture_output=True,
-                         text=True, timeout=300)
-    assert res.returncode == 0, res.stderr
-    assert_same_state(final_state(long_reference), final_state(run_dir))
-    with h5py.File(run_dir / "run.h5") as f, h5py.File(long_reference / "run.h5") as g:
-        np.testing.assert_array_equal(f["particles/all/position/time"][()], g["particles/all/position/time"][()])
+    _resume_and_compare(run_dir, long_reference)
