@@ -42,6 +42,17 @@ OBSERVABLES = {  # name: (shape given dim, dtype), as stored under /observables
 }
 
 
+STRESS_OBSERVABLE = "collisional_stress"  # (stress_bins, 3): cumulative xx, xy, yy sums (engine/codes.py)
+
+
+def observable_shapes(config) -> dict:
+    """name -> (shape, dtype) of every observable a run of this config writes per frame."""
+    shapes = {k: (shape(config.dim), dt) for k, (shape, dt) in OBSERVABLES.items()}
+    if config.stress_bins > 0:
+        shapes[STRESS_OBSERVABLE] = ((config.stress_bins, codes.NSTRESS), np.float64)
+    return shapes
+
+
 # What granpois writes into a run directory (the run and its derived tables); --force removes these
 # and nothing else, so a mistaken --out never deletes a user's own files.
 RUN_OUTPUTS = ("run.h5", "checkpoint.h5", "checkpoint.prev.h5", "checkpoint.h5.tmp", "log.txt", "config.toml",
@@ -77,7 +88,7 @@ class Run:
         (run_dir / "config.toml").write_text(config.to_toml())
         dim = config.dim
         h5md.create(run_dir / "run.h5", n=system.n, dim=dim, edges=config.box, walls=config.walls,
-                    observables={k: (shape(dim), dt) for k, (shape, dt) in OBSERVABLES.items()},
+                    observables=observable_shapes(config),
                     parameters={"granpois_version": __version__, "seed": config.seed,
                                 "config_hash": config.hash(), "config_toml": config.to_toml(),
                                 "n_particles": system.n, "nu_realised": config.nu_realised,
@@ -112,7 +123,7 @@ class Run:
         v = s.velocities_at(t)
         x_unwrapped = s.unwrapped_positions_at(t)[:, 0]
         acc, counts = s.acc, s.counts
-        return {
+        out = {
             "kinetic_energy": 0.5 * float(np.sum(v * v)),
             "momentum": v.sum(axis=0),
             "pair_collisions": counts[codes.C_PAIR],
@@ -127,6 +138,9 @@ class Run:
             "virial": acc[codes.A_VIRIAL:codes.A_VIRIAL + 9].reshape(3, 3)[:dim, :dim].copy(),
             "path_length": acc[codes.A_PATH] + s.pending_path(t),
         }
+        if acc.shape[0] > codes.NACC:
+            out[STRESS_OBSERVABLE] = acc[codes.NACC:].reshape(-1, codes.NSTRESS).copy()
+        return out
 
     def _write_frame(self, t: float) -> None:
         from .io import h5md

@@ -256,7 +256,7 @@ def from_particles(config: Config, positions: np.ndarray, velocities: np.ndarray
     cnext = np.full(n, -1, dtype=np.int64)
     cprev = np.full(n, -1, dtype=np.int64)
     heap_key, heap_id, heap_pos = new_heap(n)
-    acc = np.zeros(codes.NACC, dtype=np.float64)
+    acc = np.zeros(codes.NACC + codes.NSTRESS * config.stress_bins, dtype=np.float64)
     acc[codes.A_TNOW] = t0
     ev = np.zeros((n, codes.EV_COLS), dtype=np.int64)
     ev[:, codes.EV_CPARTNER] = -1

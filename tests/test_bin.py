@@ -492,10 +492,11 @@ def test_cli_end_to_end(real_run):
     comments = [line for line in lines if line.startswith("#")]
     header, rows = lines[len(comments)], lines[len(comments) + 1:]
     assert header.split(",") == ["y", "count", "count_err", "n", "n_err", "nu", "nu_err", "Ux", "Ux_err", "Uy",
-                                 "Uy_err", "T", "T_err", "Txx", "Txx_err", "Tyy", "Tyy_err", "empty_frac"]
+                                 "Uy_err", "T", "T_err", "Txx", "Txx_err", "Tyy", "Tyy_err", "Txy", "Txy_err",
+                                 "empty_frac"]
     assert "Ux [sqrt(g d)]" in comments[1] and "n [d^-2]" in comments[1]
     table = np.array([[float(x) for x in row.split(",")] for row in rows])
-    assert table.shape == (13, 18) and np.all(np.isfinite(table))
+    assert table.shape == (13, 20) and np.all(np.isfinite(table))
     assert table[:, 1].sum() == pytest.approx(102.0)  # counts per frame add up to N
     summary = tomllib.loads((real_run / "summary.toml").read_text())
     assert summary["granpois_bin"]["command"] == f"granpois bin {real_run}"

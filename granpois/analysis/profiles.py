@@ -44,6 +44,19 @@ MIN_BLOCKS = 8
 BAND_SIGMAS = 3.0
 BLOCK_FIELDS = ("count", "Ux", "T")
 OBSERVABLE_INCREMENTS = ("path_length", "pair_collisions", "wall_collisions")
+STRESS = "collisional_stress"  # per-frame cumulative sums of the engine's stress bins (config stress_bins)
+
+
+def stress_grouping(run: RunInfo, grid: BinGrid) -> int:
+    """Engine stress bins per analysis bin (0: the run's stress bins do not fit these bins).
+
+    The engine sums the collisional stress in `stress_bins` uniform bins across y; they fit a y-only
+    grid whose bin count divides stress_bins.
+    """
+    nsb = getattr(run.config, "stress_bins", 0)
+    if nsb <= 0 or grid.axes != (1,) or nsb % grid.counts[0]:
+        return 0
+    return nsb // grid.counts[0]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -104,15 +117,17 @@ def detect_transient(times: np.ndarray, E: np.ndarray) -> tuple[int, str]:
 
 
 # --- accumulation ------------------------------------------------------------------------------
-def _quantities(dim: int, nb: int, opts: BinOptions) -> dict:
+def _quantities(dim: int, nb: int, opts: BinOptions, stress: bool = False) -> dict:
     """Shapes (after the sub-block axis) of the per-sub-block sums."""
-    q = {"frames": (), "c": (nb,), "occ": (nb,), "s1": (dim, nb), "s2": (dim, nb),
+    q = {"frames": (), "c": (nb,), "occ": (nb,), "s1": (dim, nb), "s2": (dim, nb), "sxy": (nb,),
          "speed": (), "E": (), "dtime": ()}
+    if stress:
+        q["d_stress"] = (nb, 3)
     q.update({"d_" + name: () for name in OBSERVABLE_INCREMENTS})
     if opts.fluct == "instant":
-        q["inst"] = (dim, nb)
+        q.update(inst=(dim, nb), instxy=(nb,))
     if opts.average == "literal":
-        q.update(m1=(dim, nb), q2=(dim, nb), m1sq=(dim, nb))
+        q.update(m1=(dim, nb), q2=(dim, nb), m1sq=(dim, nb), qxy=(nb,), m1xy=(nb,))
     return q
 
 
@@ -122,7 +137,8 @@ class Accumulator:
     def __init__(self, run: RunInfo, grid: BinGrid, i0: int, i1: int, opts: BinOptions):
         self.run, self.grid, self.i0, self.opts = run, grid, i0, opts
         self.n_frames = i1 - i0
-        shapes = _quantities(run.dim, grid.n_bins, opts)
+        self.stress_group = stress_grouping(run, grid)
+        shapes = _quantities(run.dim, grid.n_bins, opts, stress=self.stress_group > 0)
         per_block = sum(int(np.prod(s)) for s in shapes.values()) * 8
         cap = max(MIN_BLOCKS, min(MAX_SUBBLOCKS, ACC_BYTES // per_block))
         if opts.block is not None:
@@ -144,17 +160,20 @@ class Accumulator:
         v = chunk.velocity
         index = self.grid.assign(chunk.position)
         comps = [v[..., a] for a in range(dim)]
-        c, sums = per_frame_sums(index, nb, comps + [w * w for w in comps])
+        c, sums = per_frame_sums(index, nb, comps + [w * w for w in comps] + [comps[0] * comps[1]])
         s1 = np.stack(sums[:dim], axis=1)  # (k, dim, nb)
-        s2 = np.stack(sums[dim:], axis=1)
+        s2 = np.stack(sums[dim:2 * dim], axis=1)
         occupied = c > 0
         safe = np.where(occupied, c, 1.0)[:, None, :]
         inst_mean = s1 / safe  # instantaneous bin mean (0 in an empty bin)
-        per_frame = {"frames": np.ones(k), "c": c, "occ": occupied.astype(np.float64), "s1": s1, "s2": s2}
+        per_frame = {"frames": np.ones(k), "c": c, "occ": occupied.astype(np.float64), "s1": s1, "s2": s2,
+                     "sxy": sums[2 * dim]}
         if opts.fluct == "instant":
             per_frame["inst"] = s1 * inst_mean
+            per_frame["instxy"] = s1[:, 0] * inst_mean[:, 1]
         if opts.average == "literal":
-            per_frame.update(m1=inst_mean, q2=s2 / safe, m1sq=inst_mean**2)
+            per_frame.update(m1=inst_mean, q2=s2 / safe, m1sq=inst_mean**2, qxy=per_frame["sxy"] / safe[:, 0],
+                             m1xy=inst_mean[:, 0] * inst_mean[:, 1])
         # peculiar speed about the instantaneous bin mean, for the measured mean free path
         u = v - np.take_along_axis(inst_mean.transpose(0, 2, 1), index[..., None], axis=1)
         per_frame["speed"] = np.sqrt(np.einsum("knd,knd->kn", u, u)).sum(axis=1)
@@ -170,7 +189,14 @@ class Accumulator:
             series = np.asarray(series, dtype=np.float64)
             prev = self._last.get(name, series[0]) if self._last is not None else series[0]
             per_frame[key] = np.diff(series, prepend=prev)  # frame i0 adds nothing
-        self._last = {"time": chunk.times[-1], **{n: np.asarray(obs[n])[-1] for n in OBSERVABLE_INCREMENTS if n in obs}}
+        if self.stress_group:
+            series = np.asarray(obs[STRESS], dtype=np.float64)  # (k, stress_bins, 3), cumulative
+            series = series.reshape(k, nb, self.stress_group, 3).sum(axis=2)
+            prev = self._last[STRESS] if self._last is not None else series[0]
+            per_frame["d_stress"] = np.diff(series, axis=0, prepend=prev[None])
+            obs = {**obs, STRESS: series}
+        increments = OBSERVABLE_INCREMENTS + ((STRESS,) if self.stress_group else ())
+        self._last = {"time": chunk.times[-1], **{n: np.asarray(obs[n])[-1] for n in increments if n in obs}}
         block = (chunk.start - self.i0 + np.arange(k)) // self.base
         keys, first = np.unique(block, return_index=True)
         for name, value in per_frame.items():
@@ -217,25 +243,39 @@ def _fields(s: dict, grid: BinGrid, dim: int, opts: BinOptions) -> dict:
             U = s["s1"] / s["c"][:, None, :]
             if opts.fluct == "mean":
                 Taa = s["s2"] / s["c"][:, None, :] - U**2
+                Txy = s["sxy"] / s["c"] - U[:, 0] * U[:, 1]
             else:
                 Taa = (s["s2"] - s["inst"]) / s["c"][:, None, :]
+                Txy = (s["sxy"] - s["instxy"]) / s["c"]
         else:
             occ = s["occ"][:, None, :]
             U = s["m1"] / occ
             Taa = s["q2"] / occ - (U**2 if opts.fluct == "mean" else s["m1sq"] / occ)
+            Txy = (s["qxy"] - (U[:, 0] * U[:, 1] * s["occ"] if opts.fluct == "mean" else s["m1xy"])) / s["occ"]
         for a in range(dim):
             f["U" + AXIS_NAMES[a]] = U[:, a]
         f["T"] = Taa.mean(axis=1)
         for a in range(dim):
             f["T" + 2 * AXIS_NAMES[a]] = Taa[:, a]
+        f["Txy"] = Txy  # <c_x c_y> about the same mean as the diagonal; the kinetic shear stress is n Txy
+        if "d_stress" in s:
+            coll = s["d_stress"] / (s["dtime"][:, None, None] * grid.volume)  # (batch, nb, 3): xx, xy, yy
+            f["Pxy_coll"] = coll[..., 1]
+            f["Pxy"] = n * f["Txy"] + coll[..., 1]
+            f["Pxx"] = n * Taa[:, 0] + coll[..., 0]
+            f["Pyy"] = n * Taa[:, 1] + coll[..., 2]
         f["empty_frac"] = 1.0 - s["occ"] / frames
     return f
 
 
-def field_names(dim: int) -> list:
-    """Columns of fields.csv that carry an error, in order."""
+STRESS_FIELDS = ("Pxy_coll", "Pxy", "Pxx", "Pyy")
+
+
+def field_names(dim: int, stress: bool = False) -> list:
+    """Columns of fields.csv that carry an error, in order (the stress tensor when the run summed it)."""
     comps = AXIS_NAMES[:dim]
-    return ["count", "n", "nu"] + ["U" + a for a in comps] + ["T"] + ["T" + 2 * a for a in comps]
+    names = ["count", "n", "nu"] + ["U" + a for a in comps] + ["T"] + ["T" + 2 * a for a in comps] + ["Txy"]
+    return names + list(STRESS_FIELDS) if stress else names
 
 
 def _running_mean(x: np.ndarray, n: int, axes: tuple) -> np.ndarray:
@@ -505,8 +545,9 @@ def compute(run_dir, opts: BinOptions = BinOptions()) -> BinResult:
         warnings.append(window["rule"].split("; warning: ")[1])
 
     acc = Accumulator(run, grid, i0, i1, opts)
+    stress = (STRESS,) if acc.stress_group else ()
     for chunk in iter_frames(run, i0, i1, chunk_frames=opts.chunk_frames,
-                             observables=("kinetic_energy",) + OBSERVABLE_INCREMENTS):
+                             observables=("kinetic_energy",) + OBSERVABLE_INCREMENTS + stress):
         acc.add(chunk)
     if np.isnan(acc.sums["d_pair_collisions"]).any():
         notes.append("run.h5 has no pair_collisions/path_length observables: measured mean free paths are nan")
@@ -541,6 +582,9 @@ def units(dim: int) -> dict:
     for a in AXIS_NAMES[:dim]:
         u["U" + a] = "sqrt(g d)"
         u["T" + 2 * a] = "g d"
+    u["Txy"] = "g d"
+    for name in STRESS_FIELDS:
+        u[name] = f"m g d^{1 - dim}"
     return u
 
 
@@ -587,7 +631,8 @@ def write(result: BinResult, command: str) -> list:
     head = f"# granpois bin of {r.run.dir}: {options_line(r.options, r.grid, r.window)}; see summary.toml\n"
     names = list(r.coords)
     cols = list(names)
-    for name in field_names(dim):
+    stress = "Pxy" in r.fields
+    for name in field_names(dim, stress):
         cols += [name, name + "_err"]
     cols.append("empty_frac")
     unit_line = "# units: " + ", ".join(
@@ -596,7 +641,7 @@ def write(result: BinResult, command: str) -> list:
     rows = []
     for i in range(len(r.coords[names[0]])):
         vals = [r.coords[c][i] for c in names]
-        for name in field_names(dim):
+        for name in field_names(dim, stress):
             vals += [r.fields[name][i], r.errors[name][i]]
         vals.append(r.fields["empty_frac"][i])
         rows.append(",".join(_fmt(v) for v in vals))

@@ -48,6 +48,10 @@ A_WALL_IMPULSE = 5  # 3 components: sum of momentum given to particles by walls
 A_VIRIAL = 8  # 9 components: sum over pair collisions of r_ij (x) dp_i  (row-major a, b)
 A_PATH = 17  # total distance travelled by all particles (sum of straight chords between their events)
 NACC = 18
+# acc[NACC:] (optional, stress_bins > 0): the collisional stress profile across y, 3 sums per bin
+# (xx, xy, yy) of dp_i,a r_ij,b x the fraction of the segment r_j -> r_i inside the bin (Irving-Kirkwood).
+S_XX, S_XY, S_YY = 0, 1, 2
+NSTRESS = 3
 
 # --- counts int64 -------------------------------------------------------------------------------
 C_EVENTS = 0  # processed events of any kind (collisions, crossings, stale re-predictions)

@@ -8,8 +8,8 @@ import math
 from numba import njit
 
 from .codes import (A_ELOSS_PAIR, A_PATH, A_ELOSS_WALL, A_VIRIAL, A_WALL_IMPULSE, C_TC_ELASTIC, P_BETA,
-                    P_BETA_SPAN, P_COLLAPSE_COUNT, P_COLLAPSE_DT, P_EN, P_EW, P_G, P_OVERLAP_TOL, P_TC,
-                    ST_COLLAPSE, ST_NONFINITE, ST_OVERLAP, ST_WALL_PENETRATION, TLAST, TLOC, VX, X)
+                    NACC, NSTRESS, P_BETA_SPAN, P_COLLAPSE_COUNT, P_COLLAPSE_DT, P_EN, P_EW, P_G, P_OVERLAP_TOL, P_TC,
+                    S_XX, S_XY, S_YY, ST_COLLAPSE, ST_NONFINITE, ST_OVERLAP, ST_WALL_PENETRATION, TLAST, TLOC, VX, X)
 from .predict import state_at
 
 
@@ -53,6 +53,26 @@ def _within_tc(P, i, t, params):
 
 
 @njit(cache=True)
+def _stress_profile(acc, y_i, dy, px, py, rx, width):
+    """Add one collision's momentum transfer to the collisional stress bins across y.
+
+    Particle i (at y_i) gained (px, py) from j at y_i - dy; the transfer flows along the segment
+    between them, so each bin gets dp_a r_b times the fraction of the segment inside it.
+    """
+    nb = (acc.shape[0] - NACC) // NSTRESS
+    h = width / nb
+    lo, hi = min(y_i, y_i - dy), max(y_i, y_i - dy)
+    k0 = min(max(int(lo / h), 0), nb - 1)
+    k1 = min(max(int(hi / h), 0), nb - 1)
+    for k in range(k0, k1 + 1):
+        frac = 1.0 if k0 == k1 else (min(hi, (k + 1) * h) - max(lo, k * h)) / (hi - lo)
+        base = NACC + NSTRESS * k
+        acc[base + S_XX] += frac * px * rx
+        acc[base + S_XY] += frac * px * dy
+        acc[base + S_YY] += frac * py * dy
+
+
+@njit(cache=True)
 def collide_pair(i, j, t, P, ncoll, rapid, box, walls, dim, params, acc, counts, info):
     """Smooth inelastic pair collision: u_i' = u_i - (1+e)/2 (u_ij.n) n, and the opposite for j."""
     g = params[P_G]
@@ -90,6 +110,8 @@ def collide_pair(i, j, t, P, ncoll, rapid, box, walls, dim, params, acc, counts,
         P[j, VX + a] += f * d[a]
         for c in range(dim):
             acc[A_VIRIAL + 3 * a + c] += -d[a] * f * d[c]  # r_ij (x) dp_i, dp_i = -f r_ij
+    if acc.shape[0] > NACC:
+        _stress_profile(acc, P[i, 1], dr1, -f * dr0, -f * dr1, dr0, box[1])
     _kahan_add(acc, A_ELOSS_PAIR, 0.25 * (1.0 - e * e) * b * b / r2)
     ncoll[i] += 1
     ncoll[j] += 1
@@ -141,6 +163,7 @@ def collide_wall(i, code, t, P, ncoll, rapid, box, walls, dim, params, acc, coun
     if _within_tc(P, i, t, params):
         e_w, beta, beta_span = 1.0, -1.0, -1.0  # TC model: elastic and smooth
         counts[C_TC_ELASTIC] += 1
+    ux, uy = P[i, VX], P[i, VX + 1]
     loss = 0.0
     for c in range(dim):
         u = P[i, VX + c]
@@ -154,6 +177,9 @@ def collide_wall(i, code, t, P, ncoll, rapid, box, walls, dim, params, acc, coun
         acc[A_WALL_IMPULSE + c] += new - u
         loss += 0.5 * (1.0 - r * r) * u * u
     _kahan_add(acc, A_ELOSS_WALL, loss)
+    if a == 1 and acc.shape[0] > NACC:  # the wall's push reaches the centre across the half diameter
+        _stress_profile(acc, P[i, 1], P[i, 1] - (0.0 if side == 0 else box[1]), P[i, VX] - ux, P[i, VX + 1] - uy,
+                        0.0, box[1])
     ncoll[i] += 1
     if _note_collision(P, i, t, rapid, params):
         info[0], info[1] = i, -1
