@@ -104,3 +104,7 @@ def test_bin_momentum_balance_in_a_driven_channel(tmp_path):
     assert slope == pytest.approx(1.0, abs=0.03)
     assert np.mean(np.abs(Pc[bulk])) > 0.2 * np.mean(np.abs(P[bulk]))
     assert math.isfinite(r.errors["Pxy"][3])
+    np.testing.assert_allclose(r.fields["N1"], r.fields["Pxx"] - r.fields["Pyy"], rtol=1e-12, atol=1e-15)
+    profiles.write(r, "granpois bin")
+    header = [line for line in (tmp_path / "run" / "fields.csv").read_text().splitlines() if not line.startswith("#")][0]
+    assert {"Txy", "Pxy_coll", "Pxy", "Pxx", "Pyy", "N1", "N1_err"} <= set(header.split(","))

@@ -264,11 +264,12 @@ def _fields(s: dict, grid: BinGrid, dim: int, opts: BinOptions) -> dict:
             f["Pxy"] = n * f["Txy"] + coll[..., 1]
             f["Pxx"] = n * Taa[:, 0] + coll[..., 0]
             f["Pyy"] = n * Taa[:, 1] + coll[..., 2]
+            f["N1"] = f["Pxx"] - f["Pyy"]  # first normal-stress difference (its own jackknife: the two correlate)
         f["empty_frac"] = 1.0 - s["occ"] / frames
     return f
 
 
-STRESS_FIELDS = ("Pxy_coll", "Pxy", "Pxx", "Pyy")
+STRESS_FIELDS = ("Pxy_coll", "Pxy", "Pxx", "Pyy", "N1")
 
 
 def field_names(dim: int, stress: bool = False) -> list:
