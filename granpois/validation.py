@@ -352,7 +352,8 @@ def check_haff_2d_dilute_strong() -> Check:
     return _haff_check(2, 650, 0.01, 0.5, 20, 5.0, 30.0)
 
 
-def _sonine_check(dim: int, n: int, nu: float, e: float, replicas: int, tau_lo: float, tau_hi: float) -> Check:
+def _sonine_check(dim: int, n: int, nu: float, e: float, replicas: int, tau_lo: float, tau_hi: float,
+                  absolute: tuple[float, str] | None = None) -> Check:
     """a2 = (D/(D+2)) <c^4>/<c^2>^2 - 1 in the homogeneous cooling state, against van Noije & Ernst."""
     per_replica = []
     for seed in range(1, replicas + 1):
@@ -368,16 +369,32 @@ def _sonine_check(dim: int, n: int, nu: float, e: float, replicas: int, tau_lo: 
     measured = float(np.mean(per_replica))
     err = float(np.std(per_replica, ddof=1) / math.sqrt(replicas))
     expected = sonine_a2(e, dim)
+    tolerance, why = (math.hypot(0.1 * abs(expected), 3 * err), "the first-Sonine formula is good to ~10 % of a2 "
+                      "at this e, +3 standard errors over replicas") if absolute is None else absolute
     return Check(f"sonine_a2_{dim}d_e{e}", f"{dim}D periodic HCS, e = {e}, nu = {nu}, N = {n}, t_c = 0",
                  f"{replicas} replicas, snapshots every collision per particle for {tau_lo} <= tau <= {tau_hi}",
-                 measured, err, expected, math.hypot(0.1 * abs(expected), 3 * err),
+                 measured, err, expected, tolerance,
                  "first Sonine coefficient from the kurtosis, against van Noije & Ernst (anchors §2.2, §3.4 K1): "
-                 "the first-Sonine formula is good to ~10 % of a2 at this e, +3 standard errors over replicas").judge()
+                 + why).judge()
 
 
 @check(quick=False)
 def check_sonine_a2_2d() -> Check:
     return _sonine_check(2, 650, 0.01, 0.5, 20, 10.0, 30.0)
+
+
+@check(quick=False)
+def check_sonine_a2_3d() -> Check:
+    return _sonine_check(3, 1000, 0.01, 0.5, 20, 10.0, 30.0)  # a2 = 0.052: 4e5 samples resolve it
+
+
+@check(quick=False)
+def check_sonine_a2_3d_e09() -> Check:
+    # a2 = -0.0146: 8 replicas x 100 snapshots x 4000 spheres = 3.2e6 samples (anchors K1 asks >= 2e6)
+    return _sonine_check(3, 4000, 0.01, 0.9, 8, 10.0, 110.0, absolute=(
+        0.004, "anchors K1's +-0.004 absolute at e = 0.9 in 3D, where a2 is small and the first-Sonine formula's "
+        "few-% accuracy, the finite-N bias of the kurtosis (N = 1000 measured -0.018, N = 4000 -0.016) and the "
+        "noise are of one size"))
 
 
 # --- elastic Poiseuille flow (anchors §4) ------------------------------------------------------
