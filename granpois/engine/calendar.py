@@ -6,10 +6,11 @@ Every particle owns exactly one entry (its next event time, inf if none). Interf
 """
 
 import numpy as np
-from numba import njit
+
+from .jit import kernel
 
 
-@njit(cache=True)
+@kernel
 def _sift_up(heap_key, heap_id, heap_pos, p):
     key = heap_key[p]
     i = heap_id[p]
@@ -26,7 +27,7 @@ def _sift_up(heap_key, heap_id, heap_pos, p):
     heap_pos[i] = p
 
 
-@njit(cache=True)
+@kernel
 def _sift_down(heap_key, heap_id, heap_pos, p):
     n = heap_key.shape[0]
     key = heap_key[p]
@@ -48,7 +49,7 @@ def _sift_down(heap_key, heap_id, heap_pos, p):
     heap_pos[i] = p
 
 
-@njit(cache=True)
+@kernel
 def heap_update(heap_key, heap_id, heap_pos, i, t):
     """Set particle i's event time to t and restore the heap order."""
     p = heap_pos[i]
@@ -60,7 +61,7 @@ def heap_update(heap_key, heap_id, heap_pos, i, t):
         _sift_down(heap_key, heap_id, heap_pos, p)
 
 
-@njit(cache=True)
+@kernel
 def heap_build(heap_key, heap_id, heap_pos, times):
     """Fill the heap from per-particle event times (O(N) heapify)."""
     n = times.shape[0]

@@ -7,15 +7,15 @@ cellc (N, 3) int64 cell coordinates (z = 0 in 2D); chead (ncells,), cnext/cprev 
 """
 
 import numpy as np
-from numba import njit
+from .jit import kernel
 
 
-@njit(cache=True)
+@kernel
 def flat_cell(cx, cy, cz, ncell):
     return cx + ncell[0] * (cy + ncell[1] * cz)
 
 
-@njit(cache=True)
+@kernel
 def cell_insert(i, c, chead, cnext, cprev):
     head = chead[c]
     cnext[i] = head
@@ -25,7 +25,7 @@ def cell_insert(i, c, chead, cnext, cprev):
     chead[c] = i
 
 
-@njit(cache=True)
+@kernel
 def cell_remove(i, c, chead, cnext, cprev):
     nxt = cnext[i]
     prv = cprev[i]
@@ -37,7 +37,7 @@ def cell_remove(i, c, chead, cnext, cprev):
         cprev[nxt] = prv
 
 
-@njit(cache=True)
+@kernel
 def build_cells(P, cellc, chead, cnext, cprev, ncell, cellw, dim):
     """Assign every particle to the cell holding its position and link the lists."""
     chead[:] = -1

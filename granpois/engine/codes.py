@@ -69,6 +69,7 @@ ST_REACHED = 0  # reached t_stop
 ST_MAX_EVENTS = 1  # processed max_events events
 ST_COLLISION_LIMIT = 2  # reached the pair-collision target
 ST_NO_EVENTS = 3  # nothing left to happen and t_stop = inf
+ST_REORDER = 4  # the particles are due for renumbering (handled by loop.advance, never returned by it)
 ST_OVERLAP = 10
 ST_NONFINITE = 11
 ST_COLLAPSE = 12
@@ -80,6 +81,7 @@ STATUS_NAMES = {
     ST_MAX_EVENTS: "max events",
     ST_COLLISION_LIMIT: "collision limit",
     ST_NO_EVENTS: "no events",
+    ST_REORDER: "renumbering due",
     ST_OVERLAP: "overlap",
     ST_NONFINITE: "non-finite value",
     ST_COLLAPSE: "inelastic collapse",

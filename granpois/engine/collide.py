@@ -5,7 +5,7 @@ Each rule returns a status code (0 = fine); the loop passes errors up to Python.
 
 import math
 
-from numba import njit
+from .jit import kernel
 
 from .codes import (A_ELOSS_PAIR, A_PATH, A_ELOSS_WALL, A_VIRIAL, A_WALL_IMPULSE, C_TC_ELASTIC, P_BETA,
                     NACC, NSTRESS, P_BETA_SPAN, P_COLLAPSE_COUNT, P_COLLAPSE_DT, P_EN, P_EW, P_G, P_OVERLAP_TOL, P_TC,
@@ -13,7 +13,7 @@ from .codes import (A_ELOSS_PAIR, A_PATH, A_ELOSS_WALL, A_VIRIAL, A_WALL_IMPULSE
 from .predict import state_at
 
 
-@njit(cache=True)
+@kernel
 def move_to(P, i, t, g, acc):
     """Bring particle i's stored state to time t (the delayed update); add the distance to the path sum.
 
@@ -26,7 +26,7 @@ def move_to(P, i, t, g, acc):
     P[i, 0], P[i, 1], P[i, 2], P[i, 3], P[i, 4], P[i, 5], P[i, TLOC] = x, y, z, vx, vy, vz, t
 
 
-@njit(cache=True)
+@kernel
 def _kahan_add(acc, k, value):
     """acc[k] += value with the compensation kept in acc[k + 1]: ledgers close to round-off."""
     y = value - acc[k + 1]
@@ -35,7 +35,7 @@ def _kahan_add(acc, k, value):
     acc[k] = s
 
 
-@njit(cache=True)
+@kernel
 def _note_collision(P, i, t, rapid, params):
     """Record a collision of i for the TC rule and collapse detection; True if i is collapsing."""
     if t - P[i, TLAST] < params[P_COLLAPSE_DT]:
@@ -46,13 +46,13 @@ def _note_collision(P, i, t, rapid, params):
     return rapid[i] > params[P_COLLAPSE_COUNT]
 
 
-@njit(cache=True)
+@kernel
 def _within_tc(P, i, t, params):
     tc = params[P_TC]
     return tc > 0.0 and t - P[i, TLAST] < tc
 
 
-@njit(cache=True)
+@kernel
 def _stress_profile(acc, y_i, dy, px, py, rx, width):
     """Add one collision's momentum transfer to the collisional stress bins across y.
 
@@ -72,7 +72,7 @@ def _stress_profile(acc, y_i, dy, px, py, rx, width):
         acc[base + S_YY] += frac * py * dy
 
 
-@njit(cache=True)
+@kernel
 def collide_pair(i, j, t, P, ncoll, rapid, box, walls, dim, params, acc, counts, info):
     """Smooth inelastic pair collision: u_i' = u_i - (1+e)/2 (u_ij.n) n, and the opposite for j."""
     g = params[P_G]
@@ -127,7 +127,7 @@ def collide_pair(i, j, t, P, ncoll, rapid, box, walls, dim, params, acc, counts,
     return 0
 
 
-@njit(cache=True)
+@kernel
 def _corner_side(P, i, c, box, walls, tol):
     """-1 if particle i also touches a wall across axis c (a duct corner): 0 lower, 1 upper wall."""
     if not walls[c]:
@@ -139,7 +139,7 @@ def _corner_side(P, i, c, box, walls, tol):
     return -1
 
 
-@njit(cache=True)
+@kernel
 def collide_wall(i, code, t, P, ncoll, rapid, box, walls, dim, params, acc, counts, info):
     """Wall rule: normal component -> -e_w u_n; stream-wise -> -beta_w u_x; span-wise -> -beta_span u.
 

@@ -3,6 +3,10 @@
 `advance` runs until t_stop, max_events or the pair-collision target, and never past them; stopping
 changes no state, so where a run is cut into calls (frames, checkpoints, progress) does not change
 the trajectory. Returns (status, events processed in this call).
+
+The event loop itself (`run_events`) is a `kernel` (no NRT, see jit.py) and so cannot call the
+allocating renumbering; it stops when one is due and `advance` renumbers and goes on, at the same
+event count as before, so the trajectory is the same.
 """
 
 import math
@@ -13,8 +17,9 @@ from .calendar import heap_build, heap_update
 from .cells import cell_insert, cell_remove, flat_cell
 from .codes import (A_TNOW, C_CROSS, C_EVENTS, C_LOG, C_PAIR, C_SORT_AT, C_STALE, C_WALL, CROSS, EV_KIND, EV_PARTNER,
                     EV_PCOUNT, P_G, P_SORT_EVERY, PAIR, ST_COLLISION_LIMIT, ST_MAX_EVENTS, ST_NO_EVENTS,
-                    ST_NONFINITE, ST_PAST_EVENT, ST_REACHED, WALL)
+                    ST_NONFINITE, ST_PAST_EVENT, ST_REACHED, ST_REORDER, WALL)
 from .collide import collide_pair, collide_wall, move_to
+from .jit import kernel
 from .predict import predict
 from .reorder import reorder
 
@@ -31,7 +36,7 @@ def predict_all(P, ev, cand_t, ncoll, cellc, chead, cnext, box, ncell, cellw, wa
     heap_build(heap_key, heap_id, heap_pos, times)
 
 
-@njit(cache=True)
+@kernel
 def _cross(i, code, t, P, image, cellc, chead, cnext, cprev, box, ncell, walls, g, acc):
     """Move particle i into the neighbouring cell; wrap its position across a periodic boundary."""
     move_to(P, i, t, g, acc)
@@ -51,7 +56,7 @@ def _cross(i, code, t, P, image, cellc, chead, cnext, cprev, box, ncell, walls, 
     cell_insert(i, flat_cell(cellc[i, 0], cellc[i, 1], cellc[i, 2], ncell), chead, cnext, cprev)
 
 
-@njit(cache=True)
+@kernel
 def _log(log, counts, t, kind, i, j):
     """Append an event to the optional log (capacity 0: no log)."""
     k = counts[C_LOG]
@@ -60,18 +65,33 @@ def _log(log, counts, t, kind, i, j):
         counts[C_LOG] = k + 1
 
 
-@njit(cache=True)
 def advance(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, heap_key, heap_id, heap_pos, pid,
             box, ncell, cellw, walls, wrap_cell, wrap_shift, dim, params, acc, counts, info, log, t_stop, max_events,
             max_pairs):
     """Process events in time order up to t_stop / max_events / max_pairs pair collisions in total."""
+    done = 0
+    while True:
+        status, n = run_events(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, heap_key, heap_id,
+                               heap_pos, pid, box, ncell, cellw, walls, wrap_cell, wrap_shift, dim, params, acc, counts,
+                               info, log, t_stop, max_events - done, max_pairs)
+        done += n
+        if status != ST_REORDER:
+            return status, done
+        reorder(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, heap_id, heap_pos, pid, ncell)
+        counts[C_SORT_AT] = counts[C_EVENTS] + int(params[P_SORT_EVERY])
+
+
+@kernel
+def run_events(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, heap_key, heap_id, heap_pos, pid,
+               box, ncell, cellw, walls, wrap_cell, wrap_shift, dim, params, acc, counts, info, log, t_stop, max_events,
+               max_pairs):
+    """The event loop of `advance`; also stops with ST_REORDER when the particles are due for renumbering."""
     g = params[P_G]
     sort_every = int(params[P_SORT_EVERY])
     n = 0
     while n < max_events:
         if sort_every > 0 and counts[C_EVENTS] >= counts[C_SORT_AT]:
-            reorder(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, heap_id, heap_pos, pid, ncell)
-            counts[C_SORT_AT] = counts[C_EVENTS] + sort_every
+            return ST_REORDER, n
         i = heap_id[0]
         t = heap_key[0]
         if t > t_stop:

@@ -7,7 +7,7 @@ Only the particle's own event row `ev[i]` is written; the caller updates the cal
 
 import math
 
-from numba import njit
+from .jit import kernel
 
 from .codes import CROSS, EV_CPARTNER, EV_CPCOUNT, EV_KIND, EV_PARTNER, EV_PCOUNT, NONE, PAIR, TLOC, VX, VY, VZ, WALL, X, Y, Z
 from .roots import linear_crossing, pair_time, parabolic_crossing, wall_time
@@ -15,7 +15,7 @@ from .roots import linear_crossing, pair_time, parabolic_crossing, wall_time
 INF = math.inf
 
 
-@njit(cache=True)
+@kernel
 def state_at(P, i, t, g):
     """Position and velocity of particle i at time t >= its local time (free flight, g along +x)."""
     dt = t - P[i, TLOC]
@@ -24,7 +24,7 @@ def state_at(P, i, t, g):
             vx + g * dt, P[i, VY], P[i, VZ])
 
 
-@njit(cache=True)
+@kernel
 def _axis_event(i, a, r, v, cellc, box, ncell, cellw, walls, g):
     """Earliest wall or cell-crossing event of particle i along axis a: (time from now, kind, code)."""
     c = cellc[i, a]
@@ -47,7 +47,7 @@ def _axis_event(i, a, r, v, cellc, box, ncell, cellw, walls, g):
     return tc, CROSS, 2 * a + up
 
 
-@njit(cache=True)
+@kernel
 def _wrap(c, n, edge, walled):
     """Neighbour cell index along one axis and the image shift of its particles; -1 if beyond a wall."""
     if c < 0:
@@ -57,7 +57,7 @@ def _wrap(c, n, edge, walled):
     return c, 0.0
 
 
-@njit(cache=True)
+@kernel
 def _scan(i, t, x, y, z, vx, vy, vz, P, cellc, chead, cnext, ncell, wrap_cell, wrap_shift, dim, g, layer):
     """Earliest pair collision of i with the particles of its neighbour cells: (time, partner).
 
@@ -105,7 +105,7 @@ def _scan(i, t, x, y, z, vx, vy, vz, P, cellc, chead, cnext, ncell, wrap_cell, w
     return best, partner
 
 
-@njit(cache=True)
+@kernel
 def predict(i, t, P, ev, cand_t, ncoll, cellc, chead, cnext, box, ncell, cellw, walls, wrap_cell, wrap_shift, dim,
             g, layer):
     """Find particle i's next event at or after time t, store it in ev[i], return its time.

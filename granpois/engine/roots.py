@@ -8,12 +8,12 @@ g, so wall times are linear; only stream-wise cell crossings solve the parabola.
 
 import math
 
-from numba import njit
+from .jit import kernel
 
 INF = math.inf
 
 
-@njit(cache=True)
+@kernel
 def pair_time(dx, dy, dz, dvx, dvy, dvz):
     """Time until |dr + dv t| = 1 (contact of unit-diameter spheres), first root only.
 
@@ -33,7 +33,7 @@ def pair_time(dx, dy, dz, dvx, dvy, dvz):
     return f0 / (-b + math.sqrt(disc))
 
 
-@njit(cache=True)
+@kernel
 def wall_time(r, v, lo, hi):
     """Time until the centre coordinate r (velocity v) reaches lo (moving down) or hi (moving up).
 
@@ -47,7 +47,7 @@ def wall_time(r, v, lo, hi):
     return INF, 0
 
 
-@njit(cache=True)
+@kernel
 def linear_crossing(r, v, lo, hi):
     """Time until a straight-moving coordinate leaves [lo, hi); returns (time, direction 0 down / 1 up)."""
     if v > 0.0:
@@ -57,7 +57,7 @@ def linear_crossing(r, v, lo, hi):
     return INF, 0
 
 
-@njit(cache=True)
+@kernel
 def parabolic_crossing(r, v, g, lo, hi):
     """Time until x(t) = r + v t + g t^2 / 2 (g > 0) leaves [lo, hi); returns (time, direction).
 
