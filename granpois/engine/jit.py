@@ -12,3 +12,4 @@ does not compile under `kernel` (numba refuses), so the rule enforces itself; al
 from numba import njit
 
 kernel = njit(cache=True, _nrt=False)
+inlined = njit(cache=True, _nrt=False, inline="always")

@@ -7,7 +7,7 @@ Only the particle's own event row `ev[i]` is written; the caller updates the cal
 
 import math
 
-from .jit import kernel
+from .jit import inlined, kernel
 
 from .codes import CROSS, EV_CPARTNER, EV_CPCOUNT, EV_KIND, EV_PARTNER, EV_PCOUNT, NONE, PAIR, TLOC, VX, VY, VZ, WALL, X, Y, Z
 from .roots import linear_crossing, pair_time, parabolic_crossing, wall_time
@@ -24,7 +24,7 @@ def state_at(P, i, t, g):
             vx + g * dt, P[i, VY], P[i, VZ])
 
 
-@kernel
+@inlined
 def _axis_event(i, a, r, v, cellc, box, ncell, cellw, walls, g):
     """Earliest wall or cell-crossing event of particle i along axis a: (time from now, kind, code)."""
     c = cellc[i, a]
@@ -57,7 +57,7 @@ def _wrap(c, n, edge, walled):
     return c, 0.0
 
 
-@kernel
+@inlined
 def _scan(i, t, x, y, z, vx, vy, vz, P, cellc, chead, cnext, ncell, wrap_cell, wrap_shift, dim, g, layer):
     """Earliest pair collision of i with the particles of its neighbour cells: (time, partner).
 
