@@ -183,8 +183,9 @@ def initial_velocities(config: Config, rng: np.random.Generator, n: int) -> np.n
 
 # Cell side = CELL_FACTOR[dim] * (mean spacing n^(-1/dim)), at least d. Measured (periodic elastic,
 # N = 1e4-1e5): the best side was ~3 d at nu = 0.1 and >= 9 d at nu = 0.01 in 2D, where crossings
-# dominate; d at nu = 0.15-0.4 and ~2 d at nu = 0.02 in 3D, where a 27-cell scan is dearer.
-CELL_FACTOR = {2: 1.2, 3: 0.7}
+# dominate; d at nu = 0.15-0.4 and ~2 d at nu = 0.02 in 3D, where a 27-cell scan is dearer. (3D,
+# N = 4000, nu = 0.15, back to back: side 1.00 d 11 % faster than 1.06 d; 0.65 x spacing = 1.0 d there.)
+CELL_FACTOR = {2: 1.2, 3: 0.65}
 
 
 def auto_cell_size(config: Config) -> float:
