@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test test-slow validate bench install clean clean-cache sweep sweep-mass-flow test-slurm
+.PHONY: demo test test-slow validate bench bench-scaling bench-thesis speed-error bench-report install clean clean-cache sweep sweep-mass-flow test-slurm
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -41,9 +41,29 @@ test-slurm: $(STAMP)
 validate: $(STAMP)
 	$(BIN)/granpois validate --report docs/VALIDATION.md
 
-## bench: events per second on the benchmark cases, with JIT compile times
+## bench: engine speed on the issue's cases (medians of 3 x 3 s), start-up and JIT times; writes
+## bench/results/engine_speed.* and startup.json and regenerates docs/PERFORMANCE.md (about 4 minutes)
 bench: $(STAMP)
 	$(BIN)/python -m bench.engine_speed
+
+## bench-scaling: ns per event and bytes per particle from N = 1e3 to 1e6, 2D and 3D periodic; into
+## bench/results/scaling.* and docs/PERFORMANCE.md (about 3 minutes)
+bench-scaling: $(STAMP)
+	$(BIN)/python -m bench.scaling
+
+## bench-thesis: the chapter-5 plates run (N = 123759, t = 225) on one core; into bench/results/thesis_run.*
+## and docs/PERFORMANCE.md (up to 25 minutes: stopped at GRANPOIS_THESIS_MAX_S = 1500 s and extrapolated)
+bench-thesis: $(STAMP)
+	$(BIN)/python -m bench.thesis_run
+
+## speed-error: statistical error against CPU time, and the bias of each speed knob (t_c, frame interval,
+## N, bin width); into bench/results/speed_error.json, docs/speed_error.png, docs/PERFORMANCE.md (about 20 minutes)
+speed-error: $(STAMP)
+	$(BIN)/python -m bench.speed_error
+
+## bench-report: regenerate docs/PERFORMANCE.md from bench/results/ (seconds; measures nothing)
+bench-report: $(STAMP)
+	$(BIN)/python -m bench.report
 
 ## sweep: run an expanded sweep, each point run or resumed, then its tables: make -j2 sweep SWEEP=runs/NAME
 SWEEP ?=

@@ -1,112 +1,84 @@
-"""Engine speed: events and collisions per second on the benchmark cases, and JIT compile times.
+"""`make bench`: engine speed on the issue's cases, start-up times, and docs/PERFORMANCE.md.
 
-`make bench` runs this. Each case is built from the lattice, warmed up (a few collisions per particle,
-so the lattice has melted and caches are warm), then timed for MEASURE_S wall seconds. Rates are also
-reported as a ratio to a small in-cache baseline (3D periodic, N = 4000, nu = 0.15) measured in the
-same run: the machine is shared and drifts, ratios drift less than absolute rates.
+Each case runs in a fresh process (bench.measure): built from the lattice, warmed up (2 collisions
+per particle, so the lattice has melted and the caches are warm), then timed REPEATS x SECONDS; the
+rates are medians of the repeats. They are also given as ratios to a small in-cache baseline (3D
+periodic, N = 4000, nu = 0.15) measured first and again last in the same run: the machine is shared
+and drifts, ratios drift less than absolute rates, and the two baseline measurements show the drift.
 """
 
 from __future__ import annotations
 
-import json
 import math
-import os
-import subprocess
-import sys
-import tempfile
-import time
-from pathlib import Path
+import statistics
 
-MEASURE_S = float(os.environ.get("GRANPOIS_BENCH_S", "5"))
-WARMUP_COLLISIONS_PER_PARTICLE = 2.0
+from . import machine, results, startup
+from .measure import REPEATS, SECONDS, in_subprocess
+
+BASELINE = "baseline: 3D periodic, N = 4000, nu = 0.15, elastic, g = 0"
 
 
-def _cube_edge(n, nu, dim):
-    vol = n * (math.pi / 4 if dim == 2 else math.pi / 6) / nu
-    return vol ** (1 / dim)
+def cube_edge(n: int, nu: float, dim: int) -> float:
+    """Edge of the periodic cube (square) that holds n particles at volume fraction nu."""
+    return (n * (math.pi / 4 if dim == 2 else math.pi / 6) / nu) ** (1 / dim)
+
+
+def periodic(dim: int, n: int, nu: float) -> dict:
+    return {"keys": dict(geometry="periodic", dim=dim, nu=nu, e_n=1.0, g=0.0, W_d=cube_edge(n, nu, dim), L_W=1.0,
+                         D_W=1.0)}
+
+
+def channel_2d(n: int, nu: float) -> dict:
+    """2D channel of L/W = 2 holding about n disks (e_n = 0.99, beta_w = -0.5, as the old benchmark)."""
+    width = math.sqrt(n * math.pi / 4 / nu / 2)
+    return {"keys": dict(geometry="channel", nu=nu, e_n=0.99, beta_w=-0.5, W_d=width, L_W=2.0)}
 
 
 def cases() -> dict[str, dict]:
-    """name -> config keys. Sizes chosen so that N matches the case's nominal N."""
-    w2_01 = math.sqrt(1e4 * math.pi / 4 / 0.1 / 2)  # 2D, L/W = 2
-    w2_001 = math.sqrt(1e4 * math.pi / 4 / 0.01 / 2)
+    """Case name -> measure spec."""
     return {
-        "baseline: 3D periodic N=4000 nu=0.15 elastic": dict(geometry="periodic", dim=3, nu=0.15, e_n=1.0, g=0.0,
-                                                               W_d=_cube_edge(4000, 0.15, 3), L_W=1.0, D_W=1.0),
-        "2D channel N=1e4 nu=0.1": dict(geometry="channel", nu=0.1, e_n=0.99, beta_w=-0.5, W_d=w2_01, L_W=2.0),
-        "2D channel N=1e4 nu=0.01": dict(geometry="channel", nu=0.01, e_n=0.99, beta_w=-0.5, W_d=w2_001, L_W=2.0),
-        "3D periodic N=125000 nu=0.15 elastic g=0": dict(geometry="periodic", dim=3, nu=0.15, e_n=1.0, g=0.0,
-                                                          W_d=_cube_edge(125000, 0.15, 3), L_W=1.0, D_W=1.0),
-        "3D duct (thesis ch.5) N~124000 nu=0.15": dict(geometry="duct", nu=0.15, e_n=0.85, beta_w=0.6, W_d=60.0,
-                                                       L_W=2.0, D_W=1.0),
+        BASELINE: periodic(3, 4000, 0.15),
+        "3D periodic, nu = 0.15, elastic, g = 0": periodic(3, 125000, 0.15),
+        "3D periodic, nu = 0.40, elastic, g = 0": periodic(3, 125000, 0.40),
+        "2D channel, nu = 0.01, e_n = 0.99": channel_2d(10**4, 0.01),
+        "2D channel, nu = 0.1, e_n = 0.99": channel_2d(10**4, 0.1),
+        "2D channel, nu = 0.3, e_n = 0.99": channel_2d(10**4, 0.3),
+        "3D plates (thesis ch. 5), plates_ch5.toml": {"config": "configs/plates_ch5.toml"},
+        "3D square duct (thesis ch. 5), duct_square_ch5.toml": {"config": "configs/duct_square_ch5.toml"},
+        "2D dense channel, nu = 0.565 (thesis §2.6), validation_2d.toml": {"config": "configs/validation_2d.toml"},
     }
 
 
-def measure(keys: dict) -> dict:
-    from granpois.config import from_dict
-    from granpois.engine import codes
-    from granpois.engine.loop import advance
-    from granpois.state import initial_system
-
-    cfg = from_dict(keys)
-    tick = time.perf_counter()
-    s = initial_system(cfg)
-    init_s = time.perf_counter() - tick
-    args = s.kernel_args()
-    target = int(WARMUP_COLLISIONS_PER_PARTICLE * s.n)
-    while s.counts[codes.C_PAIR] < target:
-        status, _ = advance(*args, math.inf, 10**6, target)
-        if status >= 10:
-            raise RuntimeError(codes.STATUS_NAMES[status])
-    ev0, pc0, t_sim0 = int(s.counts[codes.C_EVENTS]), int(s.counts[codes.C_PAIR]), s.t
-    chunk, elapsed = 10**5, 0.0
-    while elapsed < MEASURE_S:
-        tick = time.perf_counter()
-        status, _ = advance(*args, math.inf, chunk, 2**62)
-        elapsed += time.perf_counter() - tick
-        if status >= 10:
-            raise RuntimeError(codes.STATUS_NAMES[status])
-    events = int(s.counts[codes.C_EVENTS]) - ev0
-    pairs = int(s.counts[codes.C_PAIR]) - pc0
-    return {"N": s.n, "events_per_s": events / elapsed, "collisions_per_s": pairs / elapsed,
-            "crossings_per_collision": (s.counts[codes.C_CROSS]) / max(1, s.counts[codes.C_PAIR]),
-            "sim_time_per_s": (s.t - t_sim0) / elapsed, "init_s": init_s, "measured_s": elapsed,
-            "cells": [int(c) for c in s.ncell[: s.dim]]}
-
-
-def compile_times() -> dict:
-    """First call of the engine in a fresh process: with an empty numba cache, then with it filled."""
-    code = ("import time; t = time.perf_counter();"
-            "from granpois.config import from_dict; from granpois.state import initial_system;"
-            "from granpois.engine.loop import advance;"
-            "s = initial_system(from_dict(dict(geometry='channel', nu=0.1, W_d=10.0, L_W=1.0)));"
-            "advance(*s.kernel_args(), 1.0, 10, 2**62); print(time.perf_counter() - t)")
-    out = {}
-    with tempfile.TemporaryDirectory() as cache:
-        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
-        for label in ("cold", "cached"):
-            res = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
-            out[label] = float(res.stdout.strip().splitlines()[-1])
-    return out
+def csv_row(name: str, r: dict) -> dict:
+    return {"case": name, "N": r["N"], "dim": r["dim"], "geometry": r["geometry"], "nu": round(r["nu"], 5),
+            "e_n": r["e_n"], "collisions_per_s": round(r["collisions_per_s"]), "events_per_s": round(r["events_per_s"]),
+            "events_per_collision": round(r["events_per_collision"], 3), "ns_per_event": round(r["ns_per_event"], 1),
+            "ratio_events_per_s": round(r["ratio_events_per_s"], 3),
+            "ratio_collisions_per_s": round(r["ratio_collisions_per_s"], 3),
+            "engine_bytes_per_particle": round(r["engine_bytes_per_particle"], 1), "peak_rss_bytes": r["peak_rss_bytes"],
+            "spread": round(r["spread"], 3)}
 
 
 def main() -> None:
-    results = {"compile_s": compile_times(), "cases": {}}
-    print(f"JIT compile (first engine call in a new process): cold {results['compile_s']['cold']:.1f} s, "
-          f"cached {results['compile_s']['cached']:.2f} s")
-    print(f"{'case':48s} {'N':>7s} {'events/s':>10s} {'coll/s':>10s} {'ratio':>6s} {'cross/coll':>10s} cells")
-    base = None
-    for name, keys in cases().items():
-        r = measure(keys)
-        base = base or r["collisions_per_s"]
-        r["collision_ratio_to_baseline"] = r["collisions_per_s"] / base
-        results["cases"][name] = r
-        print(f"{name:48s} {r['N']:7d} {r['events_per_s'] / 1e6:9.3f}M {r['collisions_per_s'] / 1e6:9.3f}M "
-              f"{r['collision_ratio_to_baseline']:6.2f} {r['crossings_per_collision']:10.2f} {r['cells']}", flush=True)
-    out = Path("bench/results")
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "engine_speed.json").write_text(json.dumps(results, indent=2))
-    print(f"written: {out / 'engine_speed.json'}")
+    info = machine.describe()
+    print(f"{info['cpu']}, {info['cores']} cores, load {info['loadavg_at_start']}; {REPEATS} x {SECONDS:g} s per case")
+    measured = {}
+    for name, spec in cases().items():
+        measured[name] = in_subprocess(spec)
+        r = measured[name]
+        print(f"{name:62s} N={r['N']:7d} {r['events_per_s'] / 1e6:6.3f} M events/s {r['collisions_per_s'] / 1e6:6.3f} "
+              f"M coll/s {r['ns_per_event']:6.0f} ns/event {r['engine_bytes_per_particle']:5.0f} B/particle", flush=True)
+    again = in_subprocess(cases()[BASELINE])
+    base = statistics.median(s["events_per_s"] for s in measured[BASELINE]["repeats"] + again["repeats"])
+    base_c = statistics.median(s["collisions_per_s"] for s in measured[BASELINE]["repeats"] + again["repeats"])
+    for r in measured.values():
+        r["ratio_events_per_s"] = r["events_per_s"] / base
+        r["ratio_collisions_per_s"] = r["collisions_per_s"] / base_c
+    data = {"machine": info, "repeats": REPEATS, "seconds": SECONDS, "baseline": BASELINE,
+            "baseline_drift": again["events_per_s"] / measured[BASELINE]["events_per_s"],
+            "baseline_events_per_s": base, "baseline_collisions_per_s": base_c, "cases": measured}
+    results.save("engine_speed", data, [csv_row(n, r) for n, r in measured.items()])
+    startup.main()  # start-up and JIT times, then the document
 
 
 if __name__ == "__main__":

@@ -1,0 +1,223 @@
+"""docs/PERFORMANCE.md from the suites' JSON in bench/results/ (see bench.results).
+
+`render(suites)` is a pure function of {suite name: its JSON}: one section per suite, in a fixed
+order, each from that suite's latest results only; a suite that has not run yet gets a line saying
+which target measures it. Nothing here measures anything.
+"""
+
+from __future__ import annotations
+
+import math
+
+TARGETS = {"engine_speed": "make bench", "startup": "make bench", "scaling": "make bench-scaling",
+           "thesis_run": "make bench-thesis", "speed_error": "make speed-error"}
+TITLES = {"engine_speed": "Engine speed", "startup": "Start-up and JIT compilation",
+          "scaling": "Scaling with N", "thesis_run": "Thesis scale: the chapter-5 plates run",
+          "speed_error": "Speed against error"}
+
+
+def si(x: float | None, digits: int = 3) -> str:
+    """0.523 M, 41.2 k, 980: rates readable at a glance."""
+    if x is None or not math.isfinite(x):
+        return "n/a"
+    for scale, unit in ((1e9, " G"), (1e6, " M"), (1e3, " k")):
+        if abs(x) >= scale:
+            return f"{x / scale:.{digits}g}{unit}"
+    return f"{x:.{digits}g}"
+
+
+def num(x, spec: str = ".3g") -> str:
+    """A number formatted with spec, or 'n/a' for a missing (None: NaN in the JSON) or infinite one."""
+    if x is None or not math.isfinite(x):
+        return "n/a"
+    return format(x, spec)
+
+
+def duration(seconds: float | None) -> str:
+    """12.3 s, 4.5 min, 2.1 h."""
+    if seconds is None or not math.isfinite(seconds):
+        return "n/a"
+    if seconds < 120:
+        return f"{seconds:.3g} s"
+    if seconds < 7200:
+        return f"{seconds / 60:.3g} min"
+    if seconds < 3 * 86400:
+        return f"{seconds / 3600:.3g} h"
+    return f"{seconds / 86400:.3g} days"
+
+
+def machine_line(m: dict) -> str:
+    load = ", ".join(f"{x:g}" for x in m.get("loadavg_at_start") or [])
+    return (f"Measured {m['date']} on {m['cpu']} ({m['cores']} cores, load {load} at the start), Python {m['python']}, "
+            f"numba {m['numba']}, numpy {m['numpy']}, granpois {m['granpois']} (commit {m['commit']}).")
+
+
+def table(header: list[str], rows: list[list]) -> list[str]:
+    out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    return out + ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
+
+
+def mib(nbytes: float) -> str:
+    return f"{nbytes / 2**20:.0f} MiB"
+
+
+# --- sections ----------------------------------------------------------------------------------
+def engine_speed(d: dict) -> list[str]:
+    rows = [[name, r["N"], f"{r['nu']:.3g}", si(r["collisions_per_s"]), si(r["events_per_s"]),
+             f"{r['events_per_collision']:.2f}", f"{r['ns_per_event']:.0f}", f"{r['ratio_events_per_s']:.2f}",
+             f"{r['ratio_collisions_per_s']:.2f}", f"{r['engine_bytes_per_particle']:.0f}", mib(r["peak_rss_bytes"]),
+             f"{100 * r['spread']:.0f} %"] for name, r in d["cases"].items()]
+    return [machine_line(d["machine"]), "",
+            f"Each case in a fresh process, from the lattice: warm-up of 2 collisions per particle, then "
+            f"{d['repeats']} x {d['seconds']:g} s timed; rates are medians of the repeats. Ratios are to the baseline's "
+            f"median over its two measurements (first and last in the run; the second ran at "
+            f"{d['baseline_drift']:.2f} x the first). Memory: engine state = sum of the nbytes of the arrays in "
+            f"`System.kernel_args()` per particle; peak RSS is the whole process (Python, numpy, numba and "
+            f"the compiled kernels are ~{mib(_median_rss0(d))} before the case is built). Spread = (max - min) / "
+            f"median of the repeats' events/s. CSV: `bench/results/engine_speed.csv`.", ""] + table(
+        ["case", "N", "nu", "collisions/s", "events/s", "events/collision", "ns/event", "ratio events/s",
+         "ratio collisions/s", "engine B/particle", "peak RSS", "spread"], rows)
+
+
+def _median_rss0(d: dict) -> float:
+    vals = sorted(r["rss_before_case_bytes"] for r in d["cases"].values())
+    return vals[len(vals) // 2]
+
+
+def startup(d: dict) -> list[str]:
+    c, fe, cold = d["compile"], d["first_event_cached"], d["first_event_cold"]
+    phases = [["interpreter up", fe["interpreter_up"], cold["interpreter_up"]],
+              ["`granpois.cli` imported", fe["cli_imported"], cold["cli_imported"]],
+              ["engine (numba) imported", fe["engine_imported"], cold["engine_imported"]],
+              ["run directory created (lattice, first predictions, frame 0, checkpoint 0)", fe["created"], cold["created"]],
+              ["first events done (first `advance` call returned)", fe["first_events"], cold["first_events"]],
+              ["process exit (run to t = 1 finished)", fe["exited"], cold["exited"]]]
+    return [machine_line(d["machine"]), "",
+            f"- `granpois --help`: **{d['help_s']:.3f} s** (median of {d['repeats']} fresh processes; goal < 0.3 s; "
+            f"`python -c pass` takes {d['python_pass_s']:.3f} s on this machine).",
+            f"- First event of `{d['run_command']}` with the numba cache filled: **{fe['first_events']:.2f} s** "
+            f"from the spawn (median of {d['repeats']}); with an empty cache: {cold['first_events']:.1f} s.",
+            f"- JIT compile of the engine (first `initial_system` + `advance` of a fresh process): "
+            f"**{c['cold_s']:.1f} s** with an empty cache, **{c['cached_s']:.2f} s** loading numba's cache "
+            f"(plus {c['import_s']:.2f} s importing numba and granpois). One compilation serves every case: all "
+            f"take the same argument types (the dimension is an argument).", "",
+            "Seconds from the spawn of the process to each phase (cached: median; cold: one run):", ""] + table(
+        ["phase", "cached", "cold cache"], [[p, f"{a:.3f}", f"{b:.3f}"] for p, a, b in phases])
+
+
+def scaling(d: dict) -> list[str]:
+    lines = [machine_line(d["machine"]), "",
+             f"Periodic elastic box, nu = {d['nu']}, g = 0, from the lattice after 2 collisions per particle, "
+             f"{d['repeats']} x {d['seconds']:g} s each (medians); each N in a fresh process. Engine state fit: "
+             f"bytes = fixed + per-particle x N over the four N.", ""]
+    rows = []
+    for dim, s in d["dims"].items():
+        for r in s["cases"]:
+            rows.append([f"{dim}D", r["N"], f"{r['ns_per_event']:.0f}", si(r["events_per_s"]),
+                         f"{r['events_per_collision']:.2f}", f"{r['engine_bytes_per_particle']:.1f}",
+                         mib(r["peak_rss_bytes"]), f"{100 * r['spread']:.0f} %"])
+    lines += table(["dim", "N", "ns/event", "events/s", "events/collision", "engine B/particle", "peak RSS",
+                    "spread"], rows)
+    lines.append("")
+    for dim, s in d["dims"].items():
+        lines.append(f"- {dim}D: ns per event grows **{s['growth']:.2f}x** from N = 1e3 to 1e6 (goal <= 1.5x); engine "
+                     f"state **{s['engine_bytes_per_particle_fit']:.1f} B/particle** (+ {s['engine_bytes_fixed_fit'] / 1024:.0f} "
+                     f"KiB fixed; goal < 300), process peak RSS {s['peak_rss_bytes_per_particle_fit']:.0f} B/particle.")
+    return lines
+
+
+def thesis_run(d: dict) -> list[str]:
+    n, ev = d["n_particles"], d.get("events")
+    lines = [machine_line(d["machine"]), "", f"`{d['command']}` (N = {n}, to t = {d['t_end']:g}, frames every "
+             f"{d['frame_dt']:g}), one process on one core:", ""]
+    if d["capped"]:
+        x = d["extrapolation"]
+        lines += [f"- **Not run to the end** (the issue allows a fraction and an extrapolation when the run takes far "
+                  f"longer than 20 min): stopped at the {duration(d['max_wall_s'])} wall cap at t = {x['t_reached']:.4g} "
+                  f"after {si(x['events_reached'])} events ({si(x['events_reached'] / x['wall_reached'])} events/s).",
+                  f"- The event rate per unit time was still growing ({si(x['events_per_time_last_quarter'])} events per "
+                  f"unit time over the last quarter, {100 * x['growth_over_previous_quarter']:+.0f} % on the quarter "
+                  f"before): the flow is still accelerating and cell crossings grow with its speed.",
+                  f"- Extrapolated to t = {d['t_end']:g} at the last quarter's wall time per event: **~{duration(x['wall_s_growing'])}** "
+                  f"wall and ~{si(x['events_growing'])} events if the rate keeps growing as it did (quadratic events(t) "
+                  f"fitted to the second half); at least {duration(x['wall_s_constant'])} and {si(x['events_constant'])} "
+                  f"events if it stopped growing now. Goal: < 10 min."]
+    else:
+        lines += [f"- Wall time **{duration(d['wall_s'])}** (CPU {duration(d['cpu_s'])}; goal < 10 min), "
+                  f"**{si(ev)} events**, {si(d['pair_collisions'])} pair collisions "
+                  f"({d['pair_collisions'] / n:.0f} per particle), {si(ev / d['wall_s'])} events/s on average; "
+                  f"peak RSS {mib(d['peak_rss_bytes'])}; exit code {d['exit_code']}."]
+    lines += ["", "Per frame (from run.h5; E = kinetic energy per particle and degree of freedom, mean flow "
+              "included, so it grows while the flow accelerates):", ""]
+    rows = [[f"{f['t']:g}", si(f["events"]), si(f["pair_collisions"]), si(f["wall_collisions"]), si(f["cell_crossings"]),
+             f"{f['E']:.4g}"] for f in d["frames"]]
+    return lines + table(["t", "events", "pair collisions", "wall collisions", "cell crossings", "E"], rows)
+
+
+SECTIONS = {"engine_speed": engine_speed, "startup": startup, "scaling": scaling, "thesis_run": thesis_run}
+
+
+def goals(suites: dict) -> list[str]:
+    """The issue's goals next to the latest measurement of each (or 'not measured')."""
+    rows = []
+    if "scaling" in suites:
+        for dim, s in suites["scaling"]["dims"].items():
+            rows.append([f"{dim}D ns/event growth N = 1e3 -> 1e6", "<= 1.5x", f"{s['growth']:.2f}x",
+                         _verdict(s["growth"] <= 1.5)])
+            rows.append([f"{dim}D engine bytes per particle", "< 300", f"{s['engine_bytes_per_particle_fit']:.0f}",
+                         _verdict(s["engine_bytes_per_particle_fit"] < 300)])
+    if "thesis_run" in suites:
+        d = suites["thesis_run"]
+        wall = d["extrapolation"]["wall_s_growing"] if d["capped"] else d["wall_s"]
+        rows.append(["chapter-5 plates run to t = 225, one core", "< 10 min",
+                     ("~" if d["capped"] else "") + duration(wall) + (" (extrapolated)" if d["capped"] else ""),
+                     _verdict(wall < 600)])
+    if "startup" in suites:
+        h = suites["startup"]["help_s"]
+        rows.append(["`granpois --help`", "< 0.3 s", f"{h:.3f} s", _verdict(h < 0.3)])
+    if not rows:
+        return ["No suite has run yet."]
+    return table(["goal", "target", "measured", ""], rows)
+
+
+def _verdict(ok: bool) -> str:
+    return "met" if ok else "**not met**"
+
+
+def render(suites: dict) -> str:
+    lines = ["# Performance", "",
+             "Generated by `python -m bench.report` from the suites' results in `bench/results/` (one JSON and CSV per "
+             "suite); every target below rewrites its own results and regenerates this file, so each section shows "
+             "the latest run of its own suite, and the sections may come from different days (each says when and "
+             "where it was measured). The machine is shared: rates drift ±20-30 % from minute to minute; compare "
+             "ratios within one section.", "",
+             "| target | measures | wall time |", "|---|---|---|",
+             "| `make bench` | engine speed on the issue's cases; start-up and JIT | ~3-4 min |",
+             "| `make bench-scaling` | ns/event and memory from N = 1e3 to 1e6 | ~3 min |",
+             "| `make bench-thesis` | the chapter-5 plates run to t = 225 | up to 25 min (capped, then extrapolated) |",
+             "| `make speed-error` | statistical and systematic error against CPU time | ~20 min |", "",
+             "## Goals", ""] + goals(suites)
+    for name in ("engine_speed", "startup", "scaling", "thesis_run", "speed_error"):
+        lines += ["", f"## {TITLES[name]}", ""]
+        if name not in suites:
+            lines.append(f"Not measured yet: run `{TARGETS[name]}`.")
+        else:
+            lines += _renderer(name)(suites[name])
+    return "\n".join(lines) + "\n"
+
+
+def _renderer(name: str):
+    if name == "speed_error":
+        from .speed_error_report import render as speed_error
+        return speed_error
+    return SECTIONS[name]
+
+
+def main() -> None:
+    from . import results
+
+    print(f"regenerated {results.regenerate()}")
+
+
+if __name__ == "__main__":
+    main()

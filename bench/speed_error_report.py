@@ -1,0 +1,164 @@
+"""The 'Speed against error' section of docs/PERFORMANCE.md, from bench/results/speed_error.json.
+
+Every sentence with a number is computed from the measured results; the prose says how to read them.
+"""
+
+from __future__ import annotations
+
+import math
+
+from .report import duration, machine_line, num, table
+
+
+def pct(x: float | None, err: float | None = None, digits: int = 2) -> str:
+    if x is None or not math.isfinite(x):
+        return "n/a"
+    return f"{100 * x:+.{digits}f} %" + (f" ± {100 * err:.{digits}f}" if err is not None and math.isfinite(err) else "")
+
+
+def _reach(s: dict, label: str, cpu_per_time: float) -> str:
+    cpu = s[f"cpu_{label}"]
+    if cpu is None or not math.isfinite(cpu):
+        return "n/a"
+    mark = "" if s[f"reached_{label}"] else " (extrapolated)"
+    return f"{duration(cpu)} = {cpu / cpu_per_time:.3g} time units{mark}"
+
+
+def jackknife_honesty(s: dict) -> float | None:
+    """Median over window lengths with >= 4 windows of jackknife SE / spread SE (1 = honest bars)."""
+    ratios = sorted(lv["se_jackknife"] / lv["se_spread"] for lv in s["levels"]
+                    if lv.get("se_spread") and lv.get("se_jackknife") and lv["se_spread"] > 0)
+    return ratios[len(ratios) // 2] if ratios else None
+
+
+def law_rows(law: dict) -> list[list]:
+    rows = []
+    for name, c in law.items():
+        for obs, s in c["observables"].items():
+            honest = jackknife_honesty(s)
+            rel_a = s["fit"]["a_fixed"] / abs(s["value"]) if s["fit"]["a_fixed"] is not None else None
+            rows.append([name, c["N"], obs, num(s["value"], ".5g"), num(s["fit"]["exponent"], ".2f"),
+                         num(None if rel_a is None else 100 * rel_a) + " %", _reach(s, "1pct", c["cpu_per_time"]),
+                         _reach(s, "0.1pct", c["cpu_per_time"]), f"{c['cpu_per_time'] * 1e3:.3g}",
+                         "n/a" if honest is None else f"{honest:.2f}"])
+    return rows
+
+
+def law_section(law: dict) -> list[str]:
+    lines = ["### Statistical error against CPU time", "",
+             "One long run per case; after the transient, the steady part is cut into 1, 2, 4, ..., 32 disjoint "
+             "windows and `granpois bin` run on each. Each window length gives the block-jackknife standard error "
+             "(root mean square over its windows) and, with >= 4 windows, the standard deviation of the windows' "
+             "estimates: the standard error measured directly, without the blocking assumptions. In the periodic boxes "
+             "the collision frequency per particle is timed from the engine's counters (direct spread only). "
+             "CPU time is that of this process (frames included) over the window. `se = a / sqrt(cpu)` is fitted "
+             "(the exponent left free too: the law says -0.5); the CPU to 1 % and 0.1 % follows from `a`, "
+             "extrapolated along the law when the run was shorter.", ""]
+    lines += table(["case", "N", "observable", "value", "fitted exponent", "relative SE at 1 CPU s",
+                    "CPU to 1 %", "CPU to 0.1 %", "ms CPU per time unit", "jackknife / spread"], law_rows(law))
+    lines += ["", "How long a run must be: the relative error ε needs CPU(ε) = CPU(1 %) x (1 % / ε)^2 on this machine, "
+              "i.e. (relative SE at 1 CPU s / ε)^2 seconds; in simulated time divide by the CPU per time unit. "
+              "These hold for the N of each case: a larger system averages over more particles per time unit but "
+              "costs proportionally more CPU per time unit, so for box averages (Q, the collision frequency) the CPU "
+              "to a given error hardly depends on N, while the simulated time to it falls as 1/N. The last column is "
+              "the jackknife's error bar "
+              "over the directly measured one (median over window lengths): near 1 the error bars of `bin` are honest, "
+              "below 1 they are too small for windows that short."]
+    return lines
+
+
+def tc_section(tc: dict) -> list[str]:
+    rows, ok = [], []
+    for r in tc["rows"]:
+        if "failed" in r:
+            rows.append([f"{r['t_c']:g}", "failed: " + r["failed"][:80], "", "", "", "", "", ""])
+            continue
+        omega = 2.0 * r["pairs"] / (r["N"] * (r["t_end"] - r["t_from"]))
+        rows.append([f"{r['t_c']:g}", f"{omega * r['t_c']:.3g}", f"{r['tc_elastic_fraction']:.3g}",
+                     f"{r['cpu_per_time'] * 1e3:.3g}", f"{r.get('speedup', 1.0):.2f}",
+                     pct(r.get("T_0_bias", 0.0), r.get("T_0_bias_err")), pct(r.get("Q_bias", 0.0), r.get("Q_bias_err")),
+                     pct(r.get("E_mean_bias", 0.0), r.get("E_mean_bias_err"))])
+        if "speedup" in r and all(abs(r[k + "_bias"]) <= 2 * r[k + "_bias_err"] for k in ("T_0", "Q", "E_mean")):
+            ok.append(r)
+    case = tc["case"]
+    lines = ["#### TC duration t_c", "",
+             f"`{case['config']}` with {', '.join(f'{k} = {v}' for k, v in case['set'].items() if k == 'e_n')} (dense and "
+             f"strongly inelastic: clusters collide often), one run per t_c, measured from t = {case['t_from']:g} to "
+             f"{case['t_end']:g}. ω t_c uses the measured collision frequency per particle ω; the TC rule makes about "
+             "1 - exp(-2 ω t_c) of the collisions elastic, which lowers the dissipation. Biases are against t_c = 1e-9 "
+             "(the default), with the statistical errors of both runs.", ""]
+    lines += table(["t_c", "ω t_c", "TC-elastic fraction", "ms CPU per time unit", "speed-up", "bias T_0", "bias Q",
+                    "bias E"], rows)
+    if ok:
+        best = max(ok, key=lambda r: r["t_c"])
+        lines += ["", f"Largest t_c whose biases are all within 2 standard errors of zero: {best['t_c']:g} "
+                  f"(speed-up {best['speedup']:.2f})."]
+    return lines
+
+
+def frames_section(fr: dict) -> list[str]:
+    rows = [[f"{r['frame_dt']:g}", f"{r['cpu_per_time'] * 1e3:.3g}", f"{100 * r['frame_cost_fraction']:.1f} %",
+             f"{r['cpu_per_frame'] * 1e3:.3g}", f"{100 * r['T_profile_rel_err_at_budget']:.3g} %",
+             f"{100 * r['T_0_rel_err_at_budget']:.3g} %", f"{100 * r['Q_rel_err_at_budget']:.3g} %"] for r in fr["rows"]]
+    best = min(fr["rows"], key=lambda r: r["T_profile_rel_err_at_budget"])
+    th = fr["thesis_frame"]
+    case = fr["case"]
+    return ["#### Frame interval", "",
+            f"The 2D channel of the table above from t = {case['t_from']:g} to {case['t_end']:g} with each frame "
+            "interval: the trajectory is bitwise the same (frames project the state, they never move it), so only the "
+            "cost of the frames and the sampling differ. The frames' cost is the CPU per time unit above that of the "
+            f"sparsest frames; the errors are scaled to a fixed {fr['budget_s']:g} s of CPU by the 1/sqrt law.", ""] + table(
+        ["frame interval", "ms CPU per time unit", "share on frames", "ms CPU per frame", "T(y) rms rel. error",
+         "T_0 rel. error", "Q rel. error"], rows) + [
+        "", f"Smallest profile error for the CPU: frame interval {best['frame_dt']:g}. Frames closer than the "
+        "correlation time of the profile add cost but no independent samples.",
+        f"A frame of the chapter-5 system (N = {th['N']}) costs {th['cpu_s']:.3g} s CPU and {th['bytes'] / 2**20:.1f} MiB "
+        "on disk (written for real into run.h5)."]
+
+
+def n_section(kn: dict) -> list[str]:
+    rows = []
+    for dim, rs in kn["dims"].items():
+        for r in rs:
+            rows.append([f"{dim}D", r["N"], pct(r["vs_enskog"], r["vs_enskog_err"]), pct(r["vs_largest"], r["vs_largest_err"]),
+                         f"{r['cpu_per_time'] * 1e3:.3g}", f"{r['cpu_per_million_collisions']:.3g}"])
+    return ["#### Number of particles (finite size)", "",
+            f"Elastic periodic box at nu = {kn['nu']}, {kn['pairs'] / 1e6:g} M pair collisions per N after 20 per particle "
+            "of warm-up, errors from 20 batch means. Enskog: the Henderson (2D) and Carnahan-Starling (3D) contact "
+            "value at the measured T (N - 1 degrees of freedom per axis); the theory itself is good to ~0.3 %, so the "
+            "column against the largest N isolates the finite-size effect. A box average of error ε needs about the same "
+            "number of collisions at any N, so a smaller box saves CPU per unit time, not per error bar: the last "
+            "column is the cost of a fixed error.", ""] + table(
+        ["dim", "N", "ω / Enskog - 1", "ω / ω(largest N) - 1", "ms CPU per time unit", "CPU s per 1e6 collisions"], rows)
+
+
+def bins_section(kb: dict) -> list[str]:
+    obs = list(kb["fits"])
+    rows = []
+    for r in kb["rows"]:
+        cells = [r["bins"], f"{r['width']:.2f}"]
+        for o in obs:
+            c0 = abs(kb["fits"][o]["c0"])
+            cells.append(f"{100 * r[o + '_bias'] / c0:+.2f} % / {100 * r[o + '_err'] / c0:.2f} %")
+        cells.append(duration(min(r[o + "_cpu_noise_equals_bias"] for o in obs)))
+        rows.append(cells)
+    fits = ", ".join(f"{o} -> {f['c0']:.5g} ± {f['c0_err']:.2g} (w^{f['power']})" for o, f in kb["fits"].items())
+    return ["#### Bin width", "",
+            f"The 2D channel run of the first table binned with each bin count (odd, so that a bin sits on the "
+            f"centreline), {kb['cpu_s']:.0f} s of CPU. Bias = value - its zero-width limit, from a weighted fit of "
+            f"c0 + c w^p to the widths <= W/10 (p = 2 at the centre, where a bin averages over a maximum or minimum; "
+            f"p = 1 for the wall bin, whose centre moves w/2 along the gradient): {fits}. Each cell: bias / noise, "
+            "relative to the limit. Last column: the CPU time at which the noise of the first of them to get there "
+            "falls to its bias; longer runs at that width buy nothing.", ""] + table(
+        ["bins", "width [d]"] + [f"{o}: bias / noise" for o in obs] + ["CPU where noise = bias"], rows)
+
+
+def render(d: dict) -> list[str]:
+    lines = [machine_line(d["machine"]), "", f"Total wall time of `make speed-error`: {duration(d['wall_s'])}.", "",
+             f"![speed against error](speed_error.png)", ""]
+    lines += law_section(d["law"])
+    lines += ["", "### Systematic error against speed", ""]
+    k = d["knobs"]
+    for part in (tc_section(k["t_c"]), frames_section(k["frame_dt"]), n_section(k["N"]), bins_section(k["bin_width"])):
+        lines += part + [""]
+    return lines[:-1]

@@ -1,0 +1,162 @@
+"""The benchmark suites' pure parts: the 1/sqrt(t) statistics, the thesis-run extrapolation, the memory
+fit and the docs/PERFORMANCE.md generator (on synthetic results; nothing here is timed)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from bench import error_law, machine, report, results, scaling, speed_error_report, thesis_run
+
+
+# --- error_law ----------------------------------------------------------------------------------
+def test_fit_inverse_sqrt_recovers_exponent_and_prefactor():
+    cpu = np.geomspace(0.1, 100, 8)
+    fit = error_law.fit_inverse_sqrt(cpu, 0.3 / np.sqrt(cpu))
+    assert fit["exponent"] == pytest.approx(-0.5, abs=1e-12)
+    assert fit["a_fixed"] == pytest.approx(0.3, rel=1e-12)
+    noisy = 0.3 / np.sqrt(cpu) * np.exp(np.random.default_rng(1).normal(0, 0.05, cpu.size))
+    fit = error_law.fit_inverse_sqrt(cpu, noisy)
+    assert fit["exponent"] == pytest.approx(-0.5, abs=0.05)
+    assert fit["a_fixed"] == pytest.approx(0.3, rel=0.05)
+
+
+def test_fit_inverse_sqrt_other_law_and_bad_points():
+    cpu = np.geomspace(1, 1000, 6)
+    se = 2.0 / cpu  # a 1/t law must not come out as -1/2
+    se[2] = np.nan
+    fit = error_law.fit_inverse_sqrt(cpu, se)
+    assert fit["exponent"] == pytest.approx(-1.0, abs=1e-12) and fit["points"] == 5
+    assert math.isnan(error_law.fit_inverse_sqrt([1.0], [1.0])["exponent"])
+
+
+def test_cpu_to_reach():
+    # se = 0.1 / sqrt(cpu) on a value of 2: 1 % is se = 0.02, at cpu = 25
+    assert error_law.cpu_to_reach(0.1, 2.0, 0.01) == pytest.approx(25.0)
+    assert error_law.cpu_to_reach(0.1, -2.0, 0.001) == pytest.approx(2500.0)
+    assert math.isnan(error_law.cpu_to_reach(0.1, 0.0, 0.01))
+
+
+def test_windows_cover_the_interval_disjointly():
+    levels = error_law.windows(10.0, 50.0, 4)
+    assert [len(lv) for lv in levels] == [1, 2, 4, 8]
+    for lv in levels:
+        assert lv[0][0] == 10.0 and lv[-1][1] == 50.0
+        assert all(a[1] == b[0] for a, b in zip(lv, lv[1:]))
+        assert all(b - a == pytest.approx(40.0 / len(lv)) for a, b in lv)
+
+
+def test_spread_se_and_block_series():
+    assert error_law.spread_se([1.0, 3.0]) == pytest.approx(math.sqrt(2.0))
+    assert math.isnan(error_law.spread_se([1.0]))
+    t = np.arange(11) * 0.5
+    pairs = np.arange(11) * 100  # 100 pairs per 0.5 time units among 40 particles: omega = 10
+    omega = error_law.block_series(pairs, t, 40, 3)
+    assert omega.shape == (3,) and np.allclose(omega, 10.0)
+
+
+def test_bias_fit_zero_width_limit():
+    w = np.array([0.5, 1.0, 2.0, 3.0])
+    values = 4.0 - 0.02 * w**2
+    fit = error_law.bias_fit(w, values, np.full(4, 1e-3), 2)
+    assert fit["c0"] == pytest.approx(4.0) and fit["slope"] == pytest.approx(-0.02)
+    fit = error_law.bias_fit(w, 1.0 + 0.1 * w, np.full(4, 1e-3), 1)
+    assert fit["c0"] == pytest.approx(1.0) and fit["c0_err"] > 0
+
+
+# --- thesis run, machine, scaling ---------------------------------------------------------------
+def test_progress_from_log():
+    text = ("2026-12-12 10:00:00  granpois 0.1.0: plates N = 5, t = 0 -> 225, config hash x\n"
+            "2026-12-12 10:00:30  t = 10.5  events = 1000  events/s = 33  E = 1\n"
+            "2026-12-12 10:01:00  t = 20  events = 3000  events/s = 66  E = 2\n")
+    assert thesis_run.progress_from_log(text) == [(0.0, 10.5, 1000), (30.0, 20.0, 3000)]
+
+
+def test_extrapolate_linear_rate_growth():
+    # events(t) = t^2 (rate 2t per unit time), 1 ms of wall per event: the quadratic continues exactly
+    ts = np.linspace(10, 50, 9)
+    progress = [(float(t * t) * 1e-3, float(t), int(t * t)) for t in ts]
+    x = thesis_run.extrapolate(progress, 100.0)
+    assert x["events_growing"] == pytest.approx(1e4, rel=1e-6)
+    assert x["wall_s_growing"] == pytest.approx(10.0, rel=1e-6)
+    assert x["events_constant"] < x["events_growing"]  # the constant rate is the lower bound
+    assert x["growth_over_previous_quarter"] > 0
+
+
+def test_cpu_model():
+    assert machine.cpu_model("processor\t: 0\nmodel name\t: Some CPU @ 2GHz\n") == "Some CPU @ 2GHz"
+    assert machine.cpu_model("") == "unknown"
+
+
+def test_memory_fit_and_growth():
+    ns = [10**3, 10**4, 10**5]
+    per, fixed = scaling.memory_fit(ns, [4096 + 250 * n for n in ns])
+    assert per == pytest.approx(250.0) and fixed == pytest.approx(4096.0, rel=1e-6)
+    rows = [{"N": 10**6, "ns_per_event": 300.0}, {"N": 10**3, "ns_per_event": 200.0}]
+    assert scaling.growth(rows) == pytest.approx(1.5)
+
+
+# --- the document -------------------------------------------------------------------------------
+MACHINE = {"date": "2026-12-12T10:00:00+00:00", "cpu": "Test CPU", "cores": 2, "loadavg_at_start": [1.0, 1.0, 1.0],
+           "python": "3.11", "numba": "0.60", "numpy": "2.0", "granpois": "0.1.0", "commit": "abc"}
+
+
+def case_result(n, ns_per_event):
+    return {"N": n, "nu": 0.15, "collisions_per_s": 4e5, "events_per_s": 1e9 / ns_per_event, "events_per_collision": 2.5,
+            "ns_per_event": ns_per_event, "ratio_events_per_s": 0.9, "ratio_collisions_per_s": 0.8,
+            "engine_bytes_per_particle": 251.0, "engine_bytes": 251 * n, "peak_rss_bytes": 2**28,
+            "rss_before_case_bytes": 2**27, "spread": 0.05, "repeats": []}
+
+
+def engine_speed_suite():
+    return {"machine": MACHINE, "repeats": 3, "seconds": 3, "baseline_drift": 0.97,
+            "cases": {"baseline": case_result(4000, 1000.0), "big": case_result(125000, 1234.0)}}
+
+
+def scaling_suite(growth):
+    cases = [case_result(n, 200.0 * growth ** (i / 3)) for i, n in enumerate((10**3, 10**4, 10**5, 10**6))]
+    dim = {"cases": cases, "growth": growth, "engine_bytes_per_particle_fit": 251.0, "engine_bytes_fixed_fit": 4096.0,
+           "peak_rss_bytes_per_particle_fit": 400.0}
+    return {"machine": MACHINE, "nu": 0.15, "repeats": 3, "seconds": 3, "dims": {"2": dim, "3": dim}}
+
+
+def test_render_without_results_names_the_targets():
+    text = report.render({})
+    for title, target in (("Engine speed", "make bench"), ("Scaling with N", "make bench-scaling"),
+                          ("Thesis scale", "make bench-thesis"), ("Speed against error", "make speed-error")):
+        assert f"## {title}" in text
+    assert "Not measured yet: run `make bench-scaling`" in text and "No suite has run yet" in text
+
+
+def test_render_sections_and_goals():
+    text = report.render({"engine_speed": engine_speed_suite(), "scaling": scaling_suite(2.0)})
+    assert "| big | 125000 |" in text and "| 1234 |" in text  # ns per event of the big case
+    assert "Test CPU (2 cores" in text
+    assert "| 2D ns/event growth N = 1e3 -> 1e6 | <= 1.5x | 2.00x | **not met** |" in text
+    assert "| 3D engine bytes per particle | < 300 | 251 | met |" in text
+    assert "Not measured yet: run `make bench-thesis`" in text
+
+
+def test_regenerate_keeps_each_suites_latest(tmp_path):
+    res, doc = tmp_path / "results", tmp_path / "PERFORMANCE.md"
+    results.save("engine_speed", engine_speed_suite(), [{"case": "x", "value": 1}], results_dir=res)
+    results.save("scaling", scaling_suite(1.2), results_dir=res)
+    results.regenerate(res, doc)
+    assert "1.20x" in doc.read_text() and (res / "engine_speed.csv").read_text().startswith("case,value")
+    results.save("scaling", scaling_suite(1.4), results_dir=res)  # a later scaling run replaces only its section
+    results.regenerate(res, doc)
+    text = doc.read_text()
+    assert "1.40x" in text and "1.20x" not in text and "| big | 125000 |" in text
+
+
+def test_save_stores_nan_as_null(tmp_path):
+    results.save("x", {"a": math.nan, "b": [1.0, math.inf]}, results_dir=tmp_path)
+    assert results.load_all(tmp_path)["x"] == {"a": None, "b": [1.0, None]}
+
+
+def test_jackknife_honesty_and_reach():
+    s = {"levels": [{"se_jackknife": 1.0, "se_spread": 2.0}, {"se_jackknife": 1.0, "se_spread": None},
+                    {"se_jackknife": 3.0, "se_spread": 3.0}, {"se_jackknife": 0.9, "se_spread": 1.0}],
+         "cpu_1pct": 50.0, "reached_1pct": False}
+    assert speed_error_report.jackknife_honesty(s) == pytest.approx(0.9)
+    assert speed_error_report._reach(s, "1pct", 0.5) == "50 s = 100 time units (extrapolated)"
