@@ -59,16 +59,19 @@ def block_series(counts, times, n_particles: int, per_block: int) -> np.ndarray:
     return 2.0 * np.diff(counts[idx]) / (n_particles * np.diff(times[idx]))
 
 
-def bias_fit(widths, values, errors, power: int) -> dict:
-    """Weighted least squares values = c0 + c * width^power; c0 is the zero-width limit.
+def bias_fit(widths, values, errors, power: int, at: float = 0.0) -> dict:
+    """Weighted least squares values = c0 + c * width^power; `limit` is the fit at width `at`.
 
     The bin average of a smooth profile f over a bin of width w centred at a maximum or minimum is
-    f + f'' w^2 / 24 + ..., so power = 2 for centreline values; a wall bin's value moves with w / 2
-    along the gradient, power = 1.
+    f + f'' w^2 / 24 + ..., so power = 2 (at = 0) for centreline values; a wall bin [0, w] holds
+    centres from d/2 to w, so its value moves linearly with w along the gradient: power = 1, and the
+    value at contact is the fit at w = d/2 (at = 0.5).
     """
     w, v, e = (np.asarray(x, float) for x in (widths, values, errors))
     ok = np.isfinite(v) & np.isfinite(e) & (e > 0)
     A = np.stack([np.ones(ok.sum()), w[ok] ** power], axis=1) / e[ok, None]
     coef, *_ = np.linalg.lstsq(A, v[ok] / e[ok], rcond=None)
     cov = np.linalg.pinv(A.T @ A)
-    return {"c0": float(coef[0]), "c0_err": float(math.sqrt(cov[0, 0])), "slope": float(coef[1]), "power": power}
+    g = np.array([1.0, at**power])  # gradient of the limit c0 + c at^power in (c0, c)
+    return {"limit": float(coef[0] + coef[1] * at**power), "limit_err": float(math.sqrt(g @ cov @ g)),
+            "slope": float(coef[1]), "power": power, "at": at}

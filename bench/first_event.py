@@ -18,11 +18,9 @@ def main() -> None:
     out, argv = sys.argv[1], sys.argv[2:]
     stamps = {"interpreter_up": STARTED}
     from granpois import cli, simulation
+    from granpois.engine import loop  # `run` imports these anyway (lazily, inside the command)
 
-    stamps["cli_imported"] = time.monotonic()
-    from granpois.engine import loop  # the run imports it anyway, inside Run.create
-
-    stamps["engine_imported"] = time.monotonic()
+    stamps["imported"] = time.monotonic()
     real_advance, real_create = loop.advance, simulation.Run.create.__func__
 
     def advance(*args):

@@ -42,7 +42,7 @@ def current_rss_bytes() -> int:
         return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
 
 
-def _check(status: int) -> None:
+def check_status(status: int) -> None:
     from granpois.engine import codes
 
     if status >= 10:
@@ -57,7 +57,7 @@ def warm_up(system, collisions_per_particle: float) -> None:
     target = int(collisions_per_particle * system.n)
     while system.counts[codes.C_PAIR] < target:
         status, _ = advance(*system.kernel_args(), math.inf, 10**6, target)
-        _check(status)
+        check_status(status)
 
 
 def time_slice(system, seconds: float) -> dict:
@@ -73,7 +73,7 @@ def time_slice(system, seconds: float) -> dict:
         status, _ = advance(*system.kernel_args(), math.inf, SLICE_EVENTS, 2**62)
         wall += time.perf_counter() - w
         cpu += time.process_time() - p
-        _check(status)
+        check_status(status)
     events, pairs = int(c[codes.C_EVENTS]) - ev0, int(c[codes.C_PAIR]) - pc0
     # per CPU second: time the scheduler gave to other processes on this shared machine does not count
     return {"wall_s": wall, "cpu_s": cpu, "events": events, "pairs": pairs, "crossings": int(c[codes.C_CROSS]) - cr0,

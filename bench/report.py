@@ -87,8 +87,8 @@ def _median_rss0(d: dict) -> float:
 def startup(d: dict) -> list[str]:
     c, fe, cold = d["compile"], d["first_event_cached"], d["first_event_cold"]
     phases = [["interpreter up", fe["interpreter_up"], cold["interpreter_up"]],
-              ["`granpois.cli` imported", fe["cli_imported"], cold["cli_imported"]],
-              ["engine (numba) imported", fe["engine_imported"], cold["engine_imported"]],
+              ["granpois.cli, granpois.simulation and the engine imported (numpy, numba, h5py)", fe["imported"],
+               cold["imported"]],
               ["run directory created (lattice, first predictions, frame 0, checkpoint 0)", fe["created"], cold["created"]],
               ["first events done (first `advance` call returned)", fe["first_events"], cold["first_events"]],
               ["process exit (run to t = 1 finished)", fe["exited"], cold["exited"]]]
@@ -126,6 +126,17 @@ def scaling(d: dict) -> list[str]:
     return lines
 
 
+def _share(d: dict) -> float:
+    """The share of a core the thesis run got: CPU time over wall time."""
+    return min(1.0, d["cpu_s"] / d["wall_s"])
+
+
+def thesis_one_core(d: dict) -> float:
+    """Seconds the thesis run takes on a core of its own: measured or extrapolated wall x CPU share."""
+    wall = d["extrapolation"]["wall_s_growing"] if d["capped"] else d["wall_s"]
+    return wall * _share(d)
+
+
 def thesis_run(d: dict) -> list[str]:
     n, ev = d["n_particles"], d.get("events")
     lines = [machine_line(d["machine"]), "", f"`{d['command']}` (N = {n}, to t = {d['t_end']:g}, frames every "
@@ -141,9 +152,13 @@ def thesis_run(d: dict) -> list[str]:
                   f"- Extrapolated to t = {d['t_end']:g} at the last quarter's wall time per event: **~{duration(x['wall_s_growing'])}** "
                   f"wall and ~{si(x['events_growing'])} events if the rate keeps growing as it did (quadratic events(t) "
                   f"fitted to the second half); at least {duration(x['wall_s_constant'])} and {si(x['events_constant'])} "
-                  f"events if it stopped growing now. Goal: < 10 min."]
+                  f"events if it stopped growing now. Goal: < 10 min.",
+                  f"- The run had {100 * _share(d):.0f} % of a core (CPU / wall; the machine is shared): on a core of its "
+                  f"own the estimates are ~{duration(x['wall_s_growing'] * _share(d))} and "
+                  f"{duration(x['wall_s_constant'] * _share(d))}."]
     else:
-        lines += [f"- Wall time **{duration(d['wall_s'])}** (CPU {duration(d['cpu_s'])}; goal < 10 min), "
+        lines += [f"- Wall time **{duration(d['wall_s'])}** (CPU {duration(d['cpu_s'])}: {100 * _share(d):.0f} % of a core "
+                  f"on the shared machine; goal < 10 min), "
                   f"**{si(ev)} events**, {si(d['pair_collisions'])} pair collisions "
                   f"({d['pair_collisions'] / n:.0f} per particle), {si(ev / d['wall_s'])} events/s on average; "
                   f"peak RSS {mib(d['peak_rss_bytes'])}; exit code {d['exit_code']}."]
@@ -168,10 +183,10 @@ def goals(suites: dict) -> list[str]:
                          _verdict(s["engine_bytes_per_particle_fit"] < 300)])
     if "thesis_run" in suites:
         d = suites["thesis_run"]
-        wall = d["extrapolation"]["wall_s_growing"] if d["capped"] else d["wall_s"]
+        one_core = thesis_one_core(d)
         rows.append(["chapter-5 plates run to t = 225, one core", "< 10 min",
-                     ("~" if d["capped"] else "") + duration(wall) + (" (extrapolated)" if d["capped"] else ""),
-                     _verdict(wall < 600)])
+                     ("~" if d["capped"] else "") + duration(one_core) + (" (extrapolated)" if d["capped"] else ""),
+                     _verdict(one_core < 600)])
     if "startup" in suites:
         h = suites["startup"]["help_s"]
         rows.append(["`granpois --help`", "< 0.3 s", f"{h:.3f} s", _verdict(h < 0.3)])

@@ -26,8 +26,9 @@ def _finite(x):
     return x
 
 
-def save(suite: str, data: dict, rows: list[dict] | None = None, results_dir: Path = RESULTS_DIR) -> Path:
+def save(suite: str, data: dict, rows: list[dict] | None = None, results_dir: Path | None = None) -> Path:
     """Write <suite>.json (and <suite>.csv from rows of equal keys); returns the JSON path."""
+    results_dir = results_dir or RESULTS_DIR
     results_dir.mkdir(parents=True, exist_ok=True)
     path = results_dir / f"{suite}.json"
     path.write_text(json.dumps(_finite(data), indent=1) + "\n")
@@ -39,15 +40,17 @@ def save(suite: str, data: dict, rows: list[dict] | None = None, results_dir: Pa
     return path
 
 
-def load_all(results_dir: Path = RESULTS_DIR) -> dict:
+def load_all(results_dir: Path | None = None) -> dict:
     """suite name -> its JSON, for every suite that has run."""
+    results_dir = results_dir or RESULTS_DIR
     return {p.stem: json.loads(p.read_text()) for p in sorted(results_dir.glob("*.json"))}
 
 
-def regenerate(results_dir: Path = RESULTS_DIR, doc_path: Path = DOC_PATH) -> Path:
+def regenerate(results_dir: Path | None = None, doc_path: Path | None = None) -> Path:
     """Rewrite docs/PERFORMANCE.md from every suite's latest JSON."""
     from .report import render
 
+    doc_path = doc_path or DOC_PATH
     doc_path.parent.mkdir(parents=True, exist_ok=True)
     doc_path.write_text(render(load_all(results_dir)))
     return doc_path

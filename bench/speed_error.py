@@ -34,22 +34,24 @@ OBSERVABLES = {"T_0": "centreline T", "y_walls.U_w": "wall slip U_w", "Q": "mass
 
 # Part 1: the cases (config file, overrides, end of the transient, end of the run).
 LAW_CASES = {
-    "2D channel": dict(config="configs/bimodality_nu0.1.toml", set=dict(e_n=0.9, t_end=0.0, collisions_per_particle=0.0,
-                                                                          frame_dt=1.0, checkpoint_dt=1e9),
-                       t_from=500.0, t_end=8500.0),
+    "2D channel": dict(config="configs/bimodality_nu0.1.toml", set=dict(e_n=0.9, collisions_per_particle=0.0, frame_dt=1.0,
+                                                                          checkpoint_dt=1e9),
+                       t_from=200.0, t_end=3400.0),
     "3D plates": dict(keys=dict(geometry="plates", nu=0.15, e_n=0.9, beta_w=1.0, W_d=20.0, L_W=2.0, D_W=1.0,
-                                frame_dt=1.0, checkpoint_dt=1e9), t_from=300.0, t_end=2300.0),
+                                frame_dt=1.0, checkpoint_dt=1e9), t_from=50.0, t_end=690.0),
 }
 BOX_CASES = {"3D periodic box": dict(dim=3, n=4000), "2D periodic box": dict(dim=2, n=4000)}
 BOX_NU, BOX_SAMPLE_DT, BOX_SAMPLES = 0.15, 0.25, 4096
 
 
 def load_config(case: dict):
+    """The case's config, ending at its t_end (the thesis configs may end on a collision count)."""
     from granpois.config import from_dict, load
 
+    overrides = {**case.get("set", {}), "t_end": case["t_end"]}
     if "config" in case:
-        return load(case["config"], [f"{k}={v!r}" for k, v in case.get("set", {}).items()])
-    return from_dict({**case["keys"], **case.get("set", {})})
+        return load(case["config"], [f"{k}={v!r}" for k, v in overrides.items()])
+    return from_dict({**case["keys"], **overrides})
 
 
 def simulate(name: str, config, t_from: float, t_end: float) -> dict:
@@ -117,18 +119,28 @@ def law_case(name: str, case: dict) -> dict:
     return {**sim, "observables": {o: law_summary(lv, full[o], sim["cpu_s"]) for o, lv in levels.items()}}
 
 
-def box_series(dim: int, n: int, samples: int, sample_dt: float) -> tuple[object, np.ndarray]:
-    """Elastic periodic box: (system, rows of cumulative (t, pairs, cpu) every sample_dt)."""
+def equilibrated_box(dim: int, n: int):
+    """Elastic periodic box at BOX_NU after 20 collisions per particle (well past the lattice's memory)."""
     from .engine_speed import periodic
     from .measure import build, warm_up
+
+    _, s = build(periodic(dim, n, BOX_NU))
+    warm_up(s, 20.0)
+    return s
+
+
+def box_series(dim: int, n: int, samples: int, sample_dt: float) -> tuple[object, np.ndarray]:
+    """Elastic periodic box: (system, rows of cumulative (t, pairs, cpu) every sample_dt)."""
     from granpois.engine import codes
     from granpois.engine.loop import advance
 
-    _, s = build(periodic(dim, n, BOX_NU))
-    warm_up(s, 20.0)  # equilibrated well past the lattice's memory
+    from .measure import check_status
+
+    s = equilibrated_box(dim, n)
     rows = [(s.t, int(s.counts[codes.C_PAIR]), time.process_time())]
     for _ in range(samples):
         status, _ = advance(*s.kernel_args(), s.t + sample_dt, 10**12, 2**62)
+        check_status(status)
         rows.append((s.t, int(s.counts[codes.C_PAIR]), time.process_time()))
     return s, np.array(rows)
 
@@ -151,11 +163,10 @@ def box_case(name: str, dim: int, n: int) -> dict:
 
 
 # --- part 2: knobs --------------------------------------------------------------------------
-TC_CASE = dict(config="configs/bimodality_nu0.3.toml", set=dict(e_n=0.7, t_end=0.0, collisions_per_particle=0.0,
-                                                                 frame_dt=1.0, checkpoint_dt=1e9),
-               t_from=300.0, t_end=1300.0)
-TC_VALUES = (1e-9, 1e-6, 1e-4, 1e-3, 3e-3, 1e-2, 3e-2)
-TC_OBSERVABLES = ("T_0", "Q", "E_mean")
+TC_CASE = dict(config="configs/bimodality_nu0.3.toml", set=dict(e_n=0.7, L_W=1.0), t_end=300.0)  # N = 509
+TC_VALUES = (1e-9, 1e-6, 1e-5, 1e-4, 1e-3, 3e-3, 1e-2, 3e-2)
+TC_RELAX, TC_MEASURE, TC_SAMPLE_DT, TC_BLOCKS = 50.0, 300.0, 1.0, 10
+TC_OBSERVABLES = ("E", "U", "omega", "dissipation")
 
 
 def relative_bias(x: float, dx: float, ref: float, dref: float) -> tuple[float, float]:
@@ -164,35 +175,81 @@ def relative_bias(x: float, dx: float, ref: float, dref: float) -> tuple[float, 
     return r - 1.0, abs(r) * math.hypot(dx / x, dref / ref)
 
 
-def knob_tc() -> dict:
-    """Each t_c: a run of the dense inelastic channel; CPU per unit time and the bias of T_0, Q, E."""
-    from granpois.analysis.frames import open_run
-    from granpois.errors import EngineError
+def copy_system(s):
+    import dataclasses
 
+    return dataclasses.replace(s, **{k: v.copy() for k, v in s.arrays().items()})
+
+
+def box_samples(s, duration: float, dt: float) -> tuple[dict, float]:
+    """Every dt: E (2 KE / (dim N), mean flow included), U = <v_x> (the mean flow, so Q up to a
+    constant), omega = 2 pairs / (N dt) and the dissipation per particle and unit time; and the CPU."""
+    from granpois.engine import codes
+    from granpois.engine.loop import advance
+
+    from .measure import check_status
+
+    n, series = s.n, {k: [] for k in TC_OBSERVABLES}
+    cpu = time.process_time()
+    for _ in range(int(round(duration / dt))):
+        pairs0 = int(s.counts[codes.C_PAIR])
+        loss0 = s.acc[codes.A_ELOSS_PAIR] + s.acc[codes.A_ELOSS_WALL]
+        status, _ = advance(*s.kernel_args(), s.t + dt, 10**12, 2**62)
+        check_status(status)
+        v = s.velocities_at(s.t)
+        series["E"].append(float((v * v).sum()) / (s.dim * n))
+        series["U"].append(float(v[:, 0].mean()))
+        series["omega"].append(2.0 * (int(s.counts[codes.C_PAIR]) - pairs0) / (n * dt))
+        series["dissipation"].append((s.acc[codes.A_ELOSS_PAIR] + s.acc[codes.A_ELOSS_WALL] - loss0) / (n * dt))
+    return {k: np.array(v) for k, v in series.items()}, time.process_time() - cpu
+
+
+def batch_mean(x: np.ndarray, blocks: int) -> tuple[float, float]:
+    means = np.array([b.mean() for b in np.array_split(x, blocks)])
+    return float(means.mean()), float(means.std(ddof=1) / math.sqrt(blocks))
+
+
+def knob_tc() -> dict:
+    """The dense inelastic channel, brought to its steady flow at the default t_c, then continued with
+    each t_c from that same state: relaxed for TC_RELAX, measured for TC_MEASURE (CPU per unit time,
+    the TC-elastic fraction and the bias of E, U, omega and the dissipation)."""
+    from granpois.engine import codes
+    from granpois.engine.loop import advance
+    from granpois.state import initial_system
+
+    start = initial_system(load_config(TC_CASE))
+    advance(*start.kernel_args(), TC_CASE["t_end"], 10**12, 2**62)
     rows = []
     for t_c in TC_VALUES:
-        case = {**TC_CASE, "set": {**TC_CASE["set"], "t_c": t_c}}
+        s = copy_system(start)
+        s.params[codes.P_TC] = t_c
+        row = {"t_c": t_c, "N": s.n}
         try:
-            sim = simulate(f"tc_{t_c:g}", load_config(case), case["t_from"], case["t_end"])
-        except EngineError as exc:
-            rows.append({"t_c": t_c, "failed": str(exc)})
+            advance(*s.kernel_args(), s.t + TC_RELAX, 10**12, 2**62)
+            c0 = s.counts.copy()
+            series, cpu = box_samples(s, TC_MEASURE, TC_SAMPLE_DT)
+        except RuntimeError as exc:
+            rows.append({**row, "failed": str(exc)})
             continue
-        values, errs = bin_values(open_run(sim["dir"]), case["t_from"])
-        rows.append({"t_c": t_c, **sim, **{k: values[k] for k in TC_OBSERVABLES},
-                     **{k + "_err": errs[k] for k in TC_OBSERVABLES}})
-        print(f"  t_c = {t_c:g}: {sim['cpu_per_time'] * 1e3:.2f} ms CPU per unit time, TC elastic fraction "
-              f"{sim['tc_elastic_fraction']:.3g}", flush=True)
+        d = s.counts - c0
+        row.update(cpu_per_time=cpu / TC_MEASURE, events_per_collision=int(d[codes.C_EVENTS]) / max(1, int(d[codes.C_PAIR])),
+                   tc_elastic_fraction=int(d[codes.C_TC_ELASTIC]) / max(1, int(d[codes.C_PAIR])))
+        for k, x in series.items():
+            row[k], row[k + "_err"] = batch_mean(x, TC_BLOCKS)
+        rows.append(row)
+        print(f"  t_c = {t_c:g}: {row['cpu_per_time'] * 1e3:.1f} ms CPU per unit time, omega t_c = "
+              f"{row['omega'] * t_c:.3g}, TC-elastic {row['tc_elastic_fraction']:.3g}", flush=True)
     ref = rows[0]
-    for r in rows[1:] if "failed" not in ref else []:
-        if "failed" in r:
+    for r in rows[1:]:
+        if "failed" in r or "failed" in ref:
             continue
         r["speedup"] = ref["cpu_per_time"] / r["cpu_per_time"]
         for k in TC_OBSERVABLES:
             r[k + "_bias"], r[k + "_bias_err"] = relative_bias(r[k], r[k + "_err"], ref[k], ref[k + "_err"])
-    return {"case": TC_CASE, "rows": rows}
+    return {"case": TC_CASE, "t_from": TC_CASE["t_end"], "relax": TC_RELAX, "measure": TC_MEASURE, "rows": rows}
 
 
-FRAME_CASE = {**LAW_CASES["2D channel"], "t_end": 2500.0}
+FRAME_CASE = {**LAW_CASES["2D channel"], "t_end": 700.0}
 FRAME_DTS = (0.1, 0.3, 1.0, 3.0, 10.0)
 FRAME_BUDGET_S = 60.0  # the fixed CPU time at which the errors are compared
 
@@ -249,18 +306,18 @@ N_BLOCKS = 20
 
 def omega_at(dim: int, n: int) -> dict:
     """Collision frequency of an elastic periodic box over N_PAIRS collisions, batch-means error."""
-    from granpois.validation import _temperature, enskog_frequency
-    from .engine_speed import periodic
-    from .measure import build, warm_up
     from granpois.engine import codes
     from granpois.engine.loop import advance
+    from granpois.validation import _temperature, enskog_frequency
 
-    _, s = build(periodic(dim, n, BOX_NU))
-    warm_up(s, 20.0)
+    from .measure import check_status
+
+    s = equilibrated_box(dim, n)
     omegas, cpu = [], time.process_time()
     for _ in range(N_BLOCKS):
         t0, c0 = s.t, int(s.counts[codes.C_PAIR])
-        advance(*s.kernel_args(), math.inf, 10**12, c0 + N_PAIRS // N_BLOCKS)
+        status, _ = advance(*s.kernel_args(), math.inf, 10**12, c0 + N_PAIRS // N_BLOCKS)
+        check_status(status)
         omegas.append(2.0 * (int(s.counts[codes.C_PAIR]) - c0) / (n * (s.t - t0)))
     cpu = time.process_time() - cpu
     omega, err = float(np.mean(omegas)), float(np.std(omegas, ddof=1) / math.sqrt(N_BLOCKS))
@@ -283,7 +340,7 @@ def knob_n() -> dict:
 
 
 BIN_COUNTS = (125, 63, 41, 31, 21, 13, 7)  # odd: a bin sits on the centreline
-BIN_OBSERVABLES = {"U_0": 2, "T_0": 2, "y_walls.U_w": 1}  # observable -> power of w in its bias
+BIN_OBSERVABLES = {"U_0": (2, 0.0), "T_0": (2, 0.0), "y_walls.U_w": (1, 0.5)}  # -> (power of w, limit at w)
 
 
 def knob_bins(law_2d: dict) -> dict:
@@ -298,12 +355,13 @@ def knob_bins(law_2d: dict) -> dict:
         rows.append({"bins": k, "width": width / k, **{o: values[o] for o in BIN_OBSERVABLES},
                      **{o + "_err": errs[o] for o in BIN_OBSERVABLES}})
     fits = {}
-    for o, power in BIN_OBSERVABLES.items():
-        fit_rows = [r for r in rows if r["width"] <= width / 10]  # where the leading term describes the bias
+    # fitted where the leading term describes the bias, and where a wall bin holds more than contact
+    fit_rows = [r for r in rows if 1.0 <= r["width"] <= width / 10]
+    for o, (power, at) in BIN_OBSERVABLES.items():
         fits[o] = error_law.bias_fit([r["width"] for r in fit_rows], [r[o] for r in fit_rows],
-                                     [r[o + "_err"] for r in fit_rows], power)
+                                     [r[o + "_err"] for r in fit_rows], power, at)
         for r in rows:
-            r[o + "_bias"] = r[o] - fits[o]["c0"]
+            r[o + "_bias"] = r[o] - fits[o]["limit"]
             # CPU at which the noise has fallen to the bias: longer runs than this buy nothing
             r[o + "_cpu_noise_equals_bias"] = law_2d["cpu_s"] * (r[o + "_err"] / r[o + "_bias"]) ** 2
     return {"cpu_s": law_2d["cpu_s"], "rows": rows, "fits": fits}

@@ -32,11 +32,11 @@ def _law_panel(ax, law: dict, names: list[str], title: str) -> None:
 
 def _tc_panel(ax, tc: dict) -> None:
     rows = [r for r in tc["rows"][1:] if "speedup" in r]
-    for obs in ("T_0", "Q", "E_mean"):
+    for obs in ("E", "U", "omega"):
         ax.errorbar([r["speedup"] for r in rows], [100 * r[obs + "_bias"] for r in rows],
                     yerr=[100 * r[obs + "_bias_err"] for r in rows], fmt="o-", ms=4, label=obs)
     for r in rows:
-        ax.annotate(f"{r['t_c']:g}", (r["speedup"], 100 * r["T_0_bias"]), fontsize=6)
+        ax.annotate(f"{r['t_c']:g}", (r["speedup"], 100 * r["omega_bias"]), fontsize=6)
     ax.axhline(0, color="grey", lw=0.6)
     ax.set_xlabel("speed-up (CPU per unit time at t_c = 1e-9 / at t_c)")
     ax.set_ylabel("bias against t_c = 1e-9 [%]")
@@ -70,35 +70,38 @@ def _n_panel(ax, kn: dict) -> None:
     ax.legend(fontsize=6)
 
 
-def _bins_panel(ax, kb: dict) -> None:
+def _bins_panel(ax, kb: dict, names: tuple, where: str) -> None:
     rows = kb["rows"]
     w = [r["width"] for r in rows]
-    for obs, mark in (("U_0", "o"), ("T_0", "s"), ("y_walls.U_w", "^")):
-        c0 = kb["fits"][obs]["c0"]
+    for obs, mark in zip(names, "os^"):
+        c0 = kb["fits"][obs]["limit"]
         line, = ax.loglog(w, [abs(r[obs + "_bias"]) / abs(c0) for r in rows], mark + "-", ms=4, label=f"|bias| {obs}")
         ax.loglog(w, [r[obs + "_err"] / abs(c0) for r in rows], mark + ":", ms=3, color=line.get_color())
     ax.set_xlabel("bin width [d]")
     ax.set_ylabel("relative |bias| (solid), noise (dotted)")
-    ax.set_title(f"bin width: bias and noise at {kb['cpu_s']:.0f} s CPU", fontsize=9)
+    ax.set_title(f"bin width, {where}: bias and noise at {kb['cpu_s']:.0f} s CPU", fontsize=9)
     ax.legend(fontsize=6)
 
 
-def draw(data: dict, path: Path = FIGURE) -> Path:
+def draw(data: dict, path: Path | None = None) -> Path:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(2, 3, figsize=(15, 9))
-    law = data["law"]
-    channels = [n for n in law if "periodic" not in n]
-    _law_panel(axes[0, 0], law, channels, "flow: o jackknife, x spread of windows; lines a/sqrt(cpu)")
-    _law_panel(axes[0, 1], law, [n for n in law if "periodic" in n], "periodic box: collision frequency")
-    _tc_panel(axes[0, 2], data["knobs"]["t_c"])
-    _frames_panel(axes[1, 0], data["knobs"]["frame_dt"])
-    _n_panel(axes[1, 1], data["knobs"]["N"])
-    _bins_panel(axes[1, 2], data["knobs"]["bin_width"])
+    fig, axes = plt.subplots(2, 4, figsize=(20, 9))
+    law, knobs = data["law"], data["knobs"]
+    flows = [n for n in law if "periodic" not in n]
+    for ax, name in zip(axes[0, :2], flows):
+        _law_panel(ax, law, [name], f"{name}: o jackknife, x spread of windows; lines a/sqrt(cpu)")
+    _law_panel(axes[0, 2], law, [n for n in law if "periodic" in n], "periodic box: collision frequency")
+    _tc_panel(axes[0, 3], knobs["t_c"])
+    _frames_panel(axes[1, 0], knobs["frame_dt"])
+    _n_panel(axes[1, 1], knobs["N"])
+    _bins_panel(axes[1, 2], knobs["bin_width"], ("U_0", "T_0"), "centreline")
+    _bins_panel(axes[1, 3], knobs["bin_width"], ("y_walls.U_w",), "wall bin")
     fig.tight_layout()
+    path = path or FIGURE
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -67,28 +67,32 @@ def law_section(law: dict) -> list[str]:
     return lines
 
 
+TC_NAMES = {"E": "E", "U": "U = <v_x>", "omega": "ω", "dissipation": "dissipation"}
+
+
 def tc_section(tc: dict) -> list[str]:
     rows, ok = [], []
     for r in tc["rows"]:
         if "failed" in r:
-            rows.append([f"{r['t_c']:g}", "failed: " + r["failed"][:80], "", "", "", "", "", ""])
+            rows.append([f"{r['t_c']:g}", "failed: " + r["failed"][:80]] + [""] * (4 + len(TC_NAMES)))
             continue
-        omega = 2.0 * r["pairs"] / (r["N"] * (r["t_end"] - r["t_from"]))
-        rows.append([f"{r['t_c']:g}", f"{omega * r['t_c']:.3g}", f"{r['tc_elastic_fraction']:.3g}",
-                     f"{r['cpu_per_time'] * 1e3:.3g}", f"{r.get('speedup', 1.0):.2f}",
-                     pct(r.get("T_0_bias", 0.0), r.get("T_0_bias_err")), pct(r.get("Q_bias", 0.0), r.get("Q_bias_err")),
-                     pct(r.get("E_mean_bias", 0.0), r.get("E_mean_bias_err"))])
-        if "speedup" in r and all(abs(r[k + "_bias"]) <= 2 * r[k + "_bias_err"] for k in ("T_0", "Q", "E_mean")):
+        rows.append([f"{r['t_c']:g}", f"{r['omega'] * r['t_c']:.3g}", f"{r['tc_elastic_fraction']:.3g}",
+                     f"{r['cpu_per_time'] * 1e3:.3g}", f"{r['events_per_collision']:.2f}", f"{r.get('speedup', 1.0):.2f}"]
+                    + [pct(r.get(k + "_bias", 0.0), r.get(k + "_bias_err"), 1) for k in TC_NAMES])
+        if "speedup" in r and all(abs(r[k + "_bias"]) <= 2 * r[k + "_bias_err"] for k in TC_NAMES):
             ok.append(r)
     case = tc["case"]
     lines = ["#### TC duration t_c", "",
-             f"`{case['config']}` with {', '.join(f'{k} = {v}' for k, v in case['set'].items() if k == 'e_n')} (dense and "
-             f"strongly inelastic: clusters collide often), one run per t_c, measured from t = {case['t_from']:g} to "
-             f"{case['t_end']:g}. ω t_c uses the measured collision frequency per particle ω; the TC rule makes about "
-             "1 - exp(-2 ω t_c) of the collisions elastic, which lowers the dissipation. Biases are against t_c = 1e-9 "
-             "(the default), with the statistical errors of both runs.", ""]
-    lines += table(["t_c", "ω t_c", "TC-elastic fraction", "ms CPU per time unit", "speed-up", "bias T_0", "bias Q",
-                    "bias E"], rows)
+             f"`{case['config']}` with {', '.join(f'{k} = {v}' for k, v in case['set'].items())} (N = {tc['rows'][0]['N']}; "
+             f"dense and strongly inelastic), brought to its steady flow at the default t_c (t = {tc['t_from']:g}), then "
+             f"continued from that same state with each t_c: {tc['relax']:g} time units to relax, {tc['measure']:g} "
+             "measured. E = <v^2>/dim (mean flow included), U = <v_x> (the mass flux up to a constant), ω = "
+             "collisions per particle and unit time, dissipation = energy lost per particle and unit time (in the "
+             "steady state it equals the power of gravity, g U). The TC rule makes a collision elastic when a partner "
+             "collided less than t_c ago (about 1 - exp(-2 ω t_c) of them if collisions were Poissonian; clusters "
+             "make it more). Biases against t_c = 1e-9 (the default), with the batch-means errors of both.", ""]
+    lines += table(["t_c", "ω t_c", "TC-elastic fraction", "ms CPU per time unit", "events/collision", "speed-up"]
+                   + [f"bias {v}" for v in TC_NAMES.values()], rows)
     if ok:
         best = max(ok, key=lambda r: r["t_c"])
         lines += ["", f"Largest t_c whose biases are all within 2 standard errors of zero: {best['t_c']:g} "
@@ -138,19 +142,22 @@ def bins_section(kb: dict) -> list[str]:
     for r in kb["rows"]:
         cells = [r["bins"], f"{r['width']:.2f}"]
         for o in obs:
-            c0 = abs(kb["fits"][o]["c0"])
-            cells.append(f"{100 * r[o + '_bias'] / c0:+.2f} % / {100 * r[o + '_err'] / c0:.2f} %")
-        cells.append(duration(min(r[o + "_cpu_noise_equals_bias"] for o in obs)))
+            limit = abs(kb["fits"][o]["limit"])
+            cells += [f"{100 * r[o + '_bias'] / limit:+.2f} %", f"{100 * r[o + '_err'] / limit:.2f} %",
+                      duration(r[o + "_cpu_noise_equals_bias"])]
         rows.append(cells)
-    fits = ", ".join(f"{o} -> {f['c0']:.5g} ± {f['c0_err']:.2g} (w^{f['power']})" for o, f in kb["fits"].items())
+    fits = ", ".join(f"{o} -> {f['limit']:.5g} ± {f['limit_err']:.2g} (w^{f['power']} at w = {f['at']:g})"
+                     for o, f in kb["fits"].items())
+    header = ["bins", "width [d]"]
+    for o in obs:
+        header += [f"{o} bias", f"{o} noise", f"{o}: CPU where noise = bias"]
     return ["#### Bin width", "",
             f"The 2D channel run of the first table binned with each bin count (odd, so that a bin sits on the "
-            f"centreline), {kb['cpu_s']:.0f} s of CPU. Bias = value - its zero-width limit, from a weighted fit of "
-            f"c0 + c w^p to the widths <= W/10 (p = 2 at the centre, where a bin averages over a maximum or minimum; "
-            f"p = 1 for the wall bin, whose centre moves w/2 along the gradient): {fits}. Each cell: bias / noise, "
-            "relative to the limit. Last column: the CPU time at which the noise of the first of them to get there "
-            "falls to its bias; longer runs at that width buy nothing.", ""] + table(
-        ["bins", "width [d]"] + [f"{o}: bias / noise" for o in obs] + ["CPU where noise = bias"], rows)
+            f"centreline), {duration(kb['cpu_s'])} of CPU. Bias = value - its limit, from a weighted fit of "
+            "c0 + c w^p to the widths from d to W/10: p = 2 at the centre (a bin averages over a maximum or minimum), "
+            "limit at w = 0; p = 1 for the wall bin, which holds centres from d/2 to w, limit at contact (w = d/2). "
+            f"Limits: {fits}. Bias and noise relative to the limit; the CPU where the noise (1/sqrt law) "
+            "falls to the bias is where longer runs at that width stop paying.", ""] + table(header, rows)
 
 
 def render(d: dict) -> list[str]:

@@ -59,9 +59,9 @@ def test_bias_fit_zero_width_limit():
     w = np.array([0.5, 1.0, 2.0, 3.0])
     values = 4.0 - 0.02 * w**2
     fit = error_law.bias_fit(w, values, np.full(4, 1e-3), 2)
-    assert fit["c0"] == pytest.approx(4.0) and fit["slope"] == pytest.approx(-0.02)
-    fit = error_law.bias_fit(w, 1.0 + 0.1 * w, np.full(4, 1e-3), 1)
-    assert fit["c0"] == pytest.approx(1.0) and fit["c0_err"] > 0
+    assert fit["limit"] == pytest.approx(4.0) and fit["slope"] == pytest.approx(-0.02)
+    fit = error_law.bias_fit(w, 1.0 + 0.1 * w, np.full(4, 1e-3), 1, at=0.5)  # the wall bin's value at contact
+    assert fit["limit"] == pytest.approx(1.05) and fit["limit_err"] > 0
 
 
 # --- thesis run, machine, scaling ---------------------------------------------------------------
@@ -160,3 +160,74 @@ def test_jackknife_honesty_and_reach():
          "cpu_1pct": 50.0, "reached_1pct": False}
     assert speed_error_report.jackknife_honesty(s) == pytest.approx(0.9)
     assert speed_error_report._reach(s, "1pct", 0.5) == "50 s = 100 time units (extrapolated)"
+
+
+def thesis_suite(capped):
+    frames = [{"t": 0.0, "events": 0, "pair_collisions": 0, "wall_collisions": 0, "cell_crossings": 0, "E": 1.0},
+              {"t": 25.0, "events": 10**7, "pair_collisions": 4 * 10**6, "wall_collisions": 10**5,
+               "cell_crossings": 5 * 10**6, "E": 30.0}]
+    d = {"machine": MACHINE, "config": "configs/plates_ch5.toml", "t_end": 225.0, "frame_dt": 25.0, "n_particles": 123759,
+         "command": "granpois run ...", "max_wall_s": 1500.0, "exit_code": 75 if capped else 0, "capped": capped,
+         "wall_s": 1500.0 if capped else 480.0, "cpu_s": 1400.0 if capped else 470.0, "peak_rss_bytes": 2**29,
+         "frames": frames, "progress": []}
+    if capped:
+        d["extrapolation"] = {"t_reached": 100.0, "events_reached": 6e8, "wall_reached": 1490.0,
+                              "events_per_time_last_quarter": 1e7, "growth_over_previous_quarter": 0.2,
+                              "wall_per_event_last_quarter": 2.5e-6, "events_constant": 1.85e9, "wall_s_constant": 4600.0,
+                              "events_growing": 2.5e9, "wall_s_growing": 6200.0}
+    else:
+        d.update(events=2 * 10**8, pair_collisions=8 * 10**7)
+    return d
+
+
+@pytest.mark.parametrize("capped", [False, True])
+def test_render_thesis_run(capped):
+    text = report.render({"thesis_run": thesis_suite(capped)})
+    if capped:
+        assert "**Not run to the end**" in text and "~103 min" in text  # 6200 s, the growing-rate estimate
+        # on a core of its own: 6200 s x 1400/1500 of a core = 96.4 min
+        assert "| chapter-5 plates run to t = 225, one core | < 10 min | ~96.4 min (extrapolated) | **not met** |" in text
+    else:
+        assert "Wall time **8 min**" in text and "**200 M events**" in text and "| 7.83 min | met |" in text
+    assert "| 25 | 10 M | 4 M |" in text
+
+
+def speed_error_suite():
+    levels = [{"window_time": 100.0 / 2**k, "cpu_s": 10.0 / 2**k, "windows": 2**k, "se_jackknife": 0.01 * 2 ** (k / 2),
+               "se_spread": 0.01 * 2 ** (k / 2) if k >= 2 else None, "mean": 2.0} for k in range(4)]
+    obs = {"value": 2.0, "fit": error_law.fit_inverse_sqrt([lv["cpu_s"] for lv in levels],
+                                                           [lv["se_jackknife"] for lv in levels]),
+           "levels": levels, "cpu_1pct": 2.5, "reached_1pct": True, "cpu_0.1pct": 250.0, "reached_0.1pct": False}
+    tc_ref = {"t_c": 1e-9, "N": 509, "omega": 20.0, "tc_elastic_fraction": 0.0, "cpu_per_time": 0.02,
+              "events_per_collision": 2.0, **{k: 1.0 for k in ("E", "U", "dissipation")}}
+    tc_row = {**tc_ref, "t_c": 1e-2, "tc_elastic_fraction": 0.3, "cpu_per_time": 0.0125, "speedup": 1.6,
+              **{k + "_bias": -0.1 for k in ("E", "U", "omega", "dissipation")},
+              **{k + "_bias_err": 0.01 for k in ("E", "U", "omega", "dissipation")}}
+    frame = {"frame_dt": 1.0, "cpu_per_time": 0.02, "frame_cost_fraction": 0.5, "cpu_per_frame": 0.01,
+             "T_profile_rel_err_at_budget": 0.02, "T_0_rel_err_at_budget": 0.03, "Q_rel_err_at_budget": 0.004}
+    n_row = {"N": 100, "vs_enskog": -0.02, "vs_enskog_err": 0.001, "vs_largest": -0.021, "vs_largest_err": 0.0014,
+             "cpu_per_time": 1e-4, "cpu_per_million_collisions": 2.5}
+    bin_row = {"bins": 21, "width": 3.0, **{o: 1.0 for o in ("U_0", "T_0", "y_walls.U_w")},
+               **{o + s: v for o in ("U_0", "T_0", "y_walls.U_w") for s, v in
+                  (("_err", 0.01), ("_bias", 0.02), ("_cpu_noise_equals_bias", 25.0))}}
+    fit = {"limit": 1.0, "limit_err": 0.001, "slope": 0.1, "power": 2, "at": 0.0}
+    return {"machine": MACHINE, "wall_s": 900.0, "figure": "docs/speed_error.png",
+            "law": {"2D channel": {"N": 1486, "cpu_per_time": 0.025, "observables": {"T_0": obs}}},
+            "knobs": {"t_c": {"case": {"config": "c.toml", "set": {"e_n": 0.7}}, "t_from": 300.0, "relax": 50.0,
+                              "measure": 300.0, "rows": [tc_ref, tc_row]},
+                      "frame_dt": {"case": {"t_from": 200.0, "t_end": 700.0}, "budget_s": 60.0, "rows": [frame],
+                                   "thesis_frame": {"N": 123759, "cpu_s": 0.06, "bytes": 7.4e6}},
+                      "N": {"nu": 0.15, "pairs": 2e6, "dims": {"2": [n_row]}},
+                      "bin_width": {"cpu_s": 80.0, "rows": [bin_row],
+                                    "fits": {o: fit for o in ("U_0", "T_0", "y_walls.U_w")}}}}
+
+
+def test_render_speed_error():
+    text = report.render({"speed_error": speed_error_suite()})
+    # se = 0.01 sqrt(2)^k at cpu = 10 / 2^k: a = 0.01 sqrt(10), 1.58 % of the value 2 at 1 CPU s
+    assert "| 2D channel | 1486 | T_0 | 2 | -0.50 | 1.58 % | 2.5 s = 100 time units |" in text
+    assert "4.17 min = 1e+04 time units (extrapolated)" in text
+    assert "| 0.01 | 0.2 | 0.3 | 12.5 | 2.00 | 1.60 | -10.0 % ± 1.0 |" in text
+    assert "| 2D | 100 | -2.00 % ± 0.10 |" in text
+    assert "| 21 | 3.00 | +2.00 % | 1.00 % | 25 s |" in text
+    assert "![speed against error](speed_error.png)" in text
