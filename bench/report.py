@@ -131,10 +131,20 @@ def _share(d: dict) -> float:
     return min(1.0, d["cpu_s"] / d["wall_s"])
 
 
-def thesis_one_core(d: dict) -> float:
-    """Seconds the thesis run takes on a core of its own: measured or extrapolated wall x CPU share."""
-    wall = d["extrapolation"]["wall_s_growing"] if d["capped"] else d["wall_s"]
-    return wall * _share(d)
+def _levelled(x: dict) -> str:
+    """Which extrapolation the flow's energy supports: levelled off (constant rate) or still growing."""
+    if abs(x["energy_change_last_quarter"]) < 0.02:
+        return "the flow has levelled off, so the constant rate is the likelier estimate."
+    return "the flow is still accelerating, so the growing rate is the likelier estimate."
+
+
+def thesis_one_core(d: dict) -> tuple[float, float]:
+    """Seconds the thesis run takes on a core of its own (measured or extrapolated wall x its CPU share):
+    (low, high); the same twice when it ran to the end."""
+    if not d["capped"]:
+        return d["wall_s"] * _share(d), d["wall_s"] * _share(d)
+    x = d["extrapolation"]
+    return x["wall_s_constant"] * _share(d), x["wall_s_growing"] * _share(d)
 
 
 def thesis_run(d: dict) -> list[str]:
@@ -146,27 +156,44 @@ def thesis_run(d: dict) -> list[str]:
         lines += [f"- **Not run to the end** (the issue allows a fraction and an extrapolation when the run takes far "
                   f"longer than 20 min): stopped at the {duration(d['max_wall_s'])} wall cap at t = {x['t_reached']:.4g} "
                   f"after {si(x['events_reached'])} events ({si(x['events_reached'] / x['wall_reached'])} events/s).",
-                  f"- The event rate per unit time was still growing ({si(x['events_per_time_last_quarter'])} events per "
-                  f"unit time over the last quarter, {100 * x['growth_over_previous_quarter']:+.0f} % on the quarter "
-                  f"before): the flow is still accelerating and cell crossings grow with its speed.",
+                  f"- Events per unit time over the last quarter: {si(x['events_per_time_last_quarter'])}, "
+                  f"{100 * x['growth_over_previous_quarter']:+.0f} % on the quarter before; most events are cell "
+                  f"crossings, which grow with the speed of the flow. Its kinetic energy changed by "
+                  f"{100 * x['energy_change_last_quarter']:+.1f} % over the last quarter (see the progress table): "
+                  f"{_levelled(x)}",
                   f"- Extrapolated to t = {d['t_end']:g} at the last quarter's wall time per event: **~{duration(x['wall_s_growing'])}** "
                   f"wall and ~{si(x['events_growing'])} events if the rate keeps growing as it did (quadratic events(t) "
                   f"fitted to the second half); at least {duration(x['wall_s_constant'])} and {si(x['events_constant'])} "
                   f"events if it stopped growing now. Goal: < 10 min.",
                   f"- The run had {100 * _share(d):.0f} % of a core (CPU / wall; the machine is shared): on a core of its "
-                  f"own the estimates are ~{duration(x['wall_s_growing'] * _share(d))} and "
-                  f"{duration(x['wall_s_constant'] * _share(d))}."]
+                  f"own: ~{duration(x['wall_s_constant'] * _share(d))} at the constant rate, "
+                  f"~{duration(x['wall_s_growing'] * _share(d))} at the growing one."]
     else:
         lines += [f"- Wall time **{duration(d['wall_s'])}** (CPU {duration(d['cpu_s'])}: {100 * _share(d):.0f} % of a core "
                   f"on the shared machine; goal < 10 min), "
                   f"**{si(ev)} events**, {si(d['pair_collisions'])} pair collisions "
                   f"({d['pair_collisions'] / n:.0f} per particle), {si(ev / d['wall_s'])} events/s on average; "
                   f"peak RSS {mib(d['peak_rss_bytes'])}; exit code {d['exit_code']}."]
+    lines += progress_table(d)
     lines += ["", "Per frame (from run.h5; E = kinetic energy per particle and degree of freedom, mean flow "
               "included, so it grows while the flow accelerates):", ""]
     rows = [[f"{f['t']:g}", si(f["events"]), si(f["pair_collisions"]), si(f["wall_collisions"]), si(f["cell_crossings"]),
              f"{f['E']:.4g}"] for f in d["frames"]]
     return lines + table(["t", "events", "pair collisions", "wall collisions", "cell crossings", "E"], rows)
+
+
+def progress_table(d: dict, rows: int = 12) -> list[str]:
+    """Every k-th status line of the run's log: how the event rate per unit time follows the flow."""
+    p = d["progress"]
+    if len(p) < 2:
+        return []
+    step = max(1, (len(p) - 1) // rows)
+    picked = p[::step] if (len(p) - 1) % step == 0 else p[::step] + [p[-1]]
+    out = [[duration(b[0]), f"{b[1]:.4g}", si(b[2]), si((b[2] - a[2]) / (b[1] - a[1])), si((b[2] - a[2]) / (b[0] - a[0])),
+            f"{2 * b[3] / (d['dim'] * d['n_particles']):.4g}"] for a, b in zip(picked, picked[1:])]
+    return ["", "Progress (the run's log.txt, a status line every 30 s; rates over the interval to the row before; "
+            "E as in the frames below):", ""] + table(
+        ["wall", "t", "events", "events per unit time", "events per wall second", "E"], out)
 
 
 SECTIONS = {"engine_speed": engine_speed, "startup": startup, "scaling": scaling, "thesis_run": thesis_run}
@@ -183,16 +210,33 @@ def goals(suites: dict) -> list[str]:
                          _verdict(s["engine_bytes_per_particle_fit"] < 300)])
     if "thesis_run" in suites:
         d = suites["thesis_run"]
-        one_core = thesis_one_core(d)
-        rows.append(["chapter-5 plates run to t = 225, one core", "< 10 min",
-                     ("~" if d["capped"] else "") + duration(one_core) + (" (extrapolated)" if d["capped"] else ""),
-                     _verdict(one_core < 600)])
+        low, high = thesis_one_core(d)
+        took = f"~{duration(low)} to {duration(high)} (extrapolated)" if d["capped"] else duration(low)
+        verdict = _verdict(high < 600) if high < 600 or low >= 600 else "uncertain"
+        rows.append(["chapter-5 plates run to t = 225, one core", "< 10 min", took, verdict])
     if "startup" in suites:
         h = suites["startup"]["help_s"]
         rows.append(["`granpois --help`", "< 0.3 s", f"{h:.3f} s", _verdict(h < 0.3)])
     if not rows:
         return ["No suite has run yet."]
     return table(["goal", "target", "measured", ""], rows)
+
+
+TARGET_ROWS = (("make bench", ("engine_speed", "startup"), "engine speed on the issue's cases; start-up and JIT"),
+               ("make bench-scaling", ("scaling",), "ns/event and memory from N = 1e3 to 1e6"),
+               ("make bench-thesis", ("thesis_run",), "the chapter-5 plates run to t = 225 (stopped at 25 min and "
+                                                      "extrapolated when longer)"),
+               ("make speed-error", ("speed_error",), "statistical and systematic error against CPU time"))
+
+
+def targets(suites: dict) -> list[str]:
+    """The targets, what they measure and how long their last run took (from the suites' JSON)."""
+    rows = []
+    for target, names, what in TARGET_ROWS:
+        walls = [suites[n].get("suite_wall_s") for n in names if n in suites]
+        took = duration(sum(walls)) if walls and None not in walls and len(walls) == len(names) else "not run yet"
+        rows.append([f"`{target}`", what, took])
+    return table(["target", "measures", "wall time of its last run"], rows)
 
 
 def _verdict(ok: bool) -> str:
@@ -204,14 +248,12 @@ def render(suites: dict) -> str:
              "Generated by `python -m bench.report` from the suites' results in `bench/results/` (one JSON and CSV per "
              "suite); every target below rewrites its own results and regenerates this file, so each section shows "
              "the latest run of its own suite, and the sections may come from different days (each says when and "
-             "where it was measured). The machine is shared: rates drift ±20-30 % from minute to minute; compare "
-             "ratios within one section.", "",
-             "| target | measures | wall time |", "|---|---|---|",
-             "| `make bench` | engine speed on the issue's cases; start-up and JIT | ~3-4 min |",
-             "| `make bench-scaling` | ns/event and memory from N = 1e3 to 1e6 | ~3 min |",
-             "| `make bench-thesis` | the chapter-5 plates run to t = 225 | up to 25 min (capped, then extrapolated) |",
-             "| `make speed-error` | statistical and systematic error against CPU time | ~20 min |", "",
-             "## Goals", ""] + goals(suites)
+             "where it was measured). The machine is shared (2 cores; another engineer's jobs run beside these): "
+             "rates are per CPU second of the measuring process (`time.process_time`), so time given to other "
+             "processes does not count, but shared caches and memory bandwidth still do; rates drift from minute to "
+             "minute, ratios within one section less. Numbers are medians of repeats where a suite repeats.", "",
+             ] + targets(suites) + ["", "## Goals", ""] + goals(suites) + [
+             "", "The issue's speed goal against the peer code (1.5x) is not measured by these suites."]
     for name in ("engine_speed", "startup", "scaling", "thesis_run", "speed_error"):
         lines += ["", f"## {TITLES[name]}", ""]
         if name not in suites:

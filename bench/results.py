@@ -7,6 +7,7 @@ each section of the document keeps the latest measured results of its own suite.
 from __future__ import annotations
 
 import csv
+import datetime
 import json
 import math
 from pathlib import Path
@@ -30,6 +31,9 @@ def save(suite: str, data: dict, rows: list[dict] | None = None, results_dir: Pa
     """Write <suite>.json (and <suite>.csv from rows of equal keys); returns the JSON path."""
     results_dir = results_dir or RESULTS_DIR
     results_dir.mkdir(parents=True, exist_ok=True)
+    if "machine" in data and "suite_wall_s" not in data:  # from the suite's start (it described the machine) to now
+        started = datetime.datetime.fromisoformat(data["machine"]["date"])
+        data = {**data, "suite_wall_s": (datetime.datetime.now().astimezone() - started).total_seconds()}
     path = results_dir / f"{suite}.json"
     path.write_text(json.dumps(_finite(data), indent=1) + "\n")
     if rows:

@@ -10,7 +10,8 @@ results and the document then say. The flow between these smooth-ish plates (bet
 accelerating for a long time, and the cell crossings (most of the events) grow with its speed, so the
 extrapolation gives two numbers: the last quarter's event rate per unit time held constant (a lower
 bound while the rate grows) and events(t) continued as the quadratic fitted to the second half (the
-rate growing linearly, as it did while measured).
+rate growing linearly; an upper bound once the flow levels off, which the kinetic energy in the
+progress log shows).
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ FRAME_DT = 25.0
 RUN_DIR = Path("runs/bench_thesis_plates")
 MAX_WALL_S = float(os.environ.get("GRANPOIS_THESIS_MAX_S", "1500"))
 EXIT_INTERRUPTED = 75
-STATUS = re.compile(r"^(\S+ \S+)\s+t = (\S+)\s+events = (\d+)")
+STATUS = re.compile(r"^(\S+ \S+)\s+t = (\S+)\s+events = (\d+).*E = (\S+)")
 
 
 def command() -> list[str]:
@@ -57,23 +58,23 @@ def run_child(max_wall_s: float) -> dict:
     return {"exit_code": code, "capped": capped, "wall_s": wall, "cpu_s": cpu, "peak_rss_bytes": after.ru_maxrss * 1024}
 
 
-def progress_from_log(text: str) -> list[tuple[float, float, int]]:
-    """(wall seconds since the first status line, t, events) of log.txt's status lines (every 30 s)."""
-    rows = []
-    for line in text.splitlines():
-        m = STATUS.match(line)
-        if m:
-            stamp = time.mktime(time.strptime(m.group(1), "%Y-%m-%d %H:%M:%S"))
-            rows.append((stamp, float(m.group(2)), int(m.group(3))))
-    return [(s - rows[0][0], t, ev) for s, t, ev in rows] if rows else []
+def progress_from_log(text: str) -> list[tuple[float, float, int, float]]:
+    """(wall seconds since the log's first line, the run's start; t; events; total kinetic energy) of
+    log.txt's status lines, which the run writes every 30 s."""
+    stamp = lambda line: time.mktime(time.strptime(line[:19], "%Y-%m-%d %H:%M:%S"))  # noqa: E731
+    lines = text.splitlines()
+    rows = [(stamp(m.group(1)), float(m.group(2)), int(m.group(3)), float(m.group(4)))
+            for m in map(STATUS.match, lines) if m]
+    return [(s - stamp(lines[0]), t, ev, e) for s, t, ev, e in rows]
 
 
-def extrapolate(progress: list[tuple[float, float, int]], t_end: float) -> dict:
-    """Events and wall time to t_end from the progress (wall, t, events) of a run stopped early.
+def extrapolate(progress: list[tuple], t_end: float) -> dict:
+    """Events and wall time to t_end from the progress (wall, t, events, ...) of a run stopped early.
 
     Wall time per event is the last quarter's. Events: 'constant' holds the last quarter's events per
-    unit time; 'growing' continues the quadratic events(t) fitted to the second half of the progress.
-    `growth` is how much the rate per unit time grew from the quarter before the last.
+    unit time (a lower bound while the rate still grows); 'growing' continues the quadratic events(t)
+    fitted to the second half of the progress, the rate growing linearly (an upper bound once the
+    flow levels off). `growth` is how much the rate per unit time grew from the quarter before the last.
     """
     import numpy as np
 
@@ -83,11 +84,13 @@ def extrapolate(progress: list[tuple[float, float, int]], t_end: float) -> dict:
     ev_per_t = (last[2] - start[2]) / (last[1] - start[1])
     wall_per_ev = (last[0] - start[0]) / (last[2] - start[2])
     prev_rate = (start[2] - prev[2]) / (start[1] - prev[1]) if start[1] > prev[1] else float("nan")
-    half = np.array(progress[n // 2:], dtype=float)
+    half = np.array([p[:3] for p in progress[n // 2:]], dtype=float)
     quad = np.polyfit(half[:, 1], half[:, 2], 2) if len(half) >= 3 else None
     constant = last[2] + (t_end - last[1]) * ev_per_t
     growing = max(constant, float(np.polyval(quad, t_end))) if quad is not None else constant
+    energy_change = last[3] / start[3] - 1.0 if len(last) > 3 else float("nan")
     return {"t_reached": last[1], "events_reached": last[2], "wall_reached": last[0],
+            "energy_change_last_quarter": energy_change,
             "events_per_time_last_quarter": ev_per_t, "growth_over_previous_quarter": ev_per_t / prev_rate - 1.0,
             "wall_per_event_last_quarter": wall_per_ev,
             "events_constant": constant, "wall_s_constant": last[0] + (constant - last[2]) * wall_per_ev,
@@ -108,33 +111,55 @@ def frames_table(run_dir: Path) -> list[dict]:
             for i, t in enumerate(times)]
 
 
-def n_particles() -> int:
+def size() -> tuple[int, int]:
+    """(N, dim) of the run."""
     import h5py
 
     with h5py.File(RUN_DIR / "run.h5", "r") as f:
-        return int(f["parameters"].attrs["n_particles"])
+        return int(f["parameters"].attrs["n_particles"]), int(f["parameters"].attrs["dim"])
 
 
-def main() -> None:
-    info = machine.describe()
-    print(f"thesis run: {' '.join(command()[1:])} (cap {MAX_WALL_S:g} s wall)", flush=True)
-    child = run_child(MAX_WALL_S)
-    if child["exit_code"] not in (0, EXIT_INTERRUPTED):
-        raise SystemExit(f"the thesis run failed (exit code {child['exit_code']}); see {RUN_DIR / 'log.txt'}")
+CHILD_KEYS = ("exit_code", "capped", "wall_s", "cpu_s", "peak_rss_bytes")
+
+
+def summarise(info: dict, child: dict) -> dict:
+    """The suite's results from the run directory (frames, log) and the child's timings."""
     frames = frames_table(RUN_DIR)
     progress = progress_from_log((RUN_DIR / "log.txt").read_text())
-    last = frames[-1]
-    data = {"machine": info, "config": CONFIG, "t_end": T_END, "frame_dt": FRAME_DT, "n_particles": n_particles(),
+    n, dim = size()
+    data = {"machine": info, "config": CONFIG, "t_end": T_END, "frame_dt": FRAME_DT, "n_particles": n, "dim": dim,
             "command": "granpois " + " ".join(command()[3:]), "max_wall_s": MAX_WALL_S, **child,
             "frames": frames, "progress": progress}
     if child["capped"]:
         data["extrapolation"] = extrapolate(progress, T_END)
     else:
-        data["events"] = last["events"]
-        data["pair_collisions"] = last["pair_collisions"]
+        data["events"] = frames[-1]["events"]
+        data["pair_collisions"] = frames[-1]["pair_collisions"]
+    return data
+
+
+def reanalyse() -> None:
+    """`python -m bench.thesis_run --reanalyse`: the stored run and timings, summarised again (after a
+    change to this analysis; runs nothing)."""
+    old = results.load_all()["thesis_run"]
+    data = summarise(old["machine"], {k: old[k] for k in CHILD_KEYS})
+    data["suite_wall_s"] = old.get("suite_wall_s", old["wall_s"])  # results older than the field: the child's wall
+    results.publish("thesis_run", data, data["frames"])
+
+
+def main() -> None:
+    if "--reanalyse" in sys.argv[1:]:
+        return reanalyse()
+    info = machine.describe()
+    print(f"thesis run: {' '.join(command()[1:])} (cap {MAX_WALL_S:g} s wall)", flush=True)
+    child = run_child(MAX_WALL_S)
+    if child["exit_code"] not in (0, EXIT_INTERRUPTED):
+        raise SystemExit(f"the thesis run failed (exit code {child['exit_code']}); see {RUN_DIR / 'log.txt'}")
+    data = summarise(info, child)
+    last = data["frames"][-1]
     print(f"wall {child['wall_s']:.1f} s, CPU {child['cpu_s']:.1f} s, exit {child['exit_code']}, "
           f"last frame t = {last['t']:g} with {last['events']} events", flush=True)
-    results.publish("thesis_run", data, frames)
+    results.publish("thesis_run", data, data["frames"])
 
 
 if __name__ == "__main__":

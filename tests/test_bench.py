@@ -69,13 +69,13 @@ def test_progress_from_log():
     text = ("2026-12-12 10:00:00  granpois 0.1.0: plates N = 5, t = 0 -> 225, config hash x\n"
             "2026-12-12 10:00:30  t = 10.5  events = 1000  events/s = 33  E = 1\n"
             "2026-12-12 10:01:00  t = 20  events = 3000  events/s = 66  E = 2\n")
-    assert thesis_run.progress_from_log(text) == [(0.0, 10.5, 1000), (30.0, 20.0, 3000)]
+    assert thesis_run.progress_from_log(text) == [(30.0, 10.5, 1000, 1.0), (60.0, 20.0, 3000, 2.0)]
 
 
 def test_extrapolate_linear_rate_growth():
     # events(t) = t^2 (rate 2t per unit time), 1 ms of wall per event: the quadratic continues exactly
     ts = np.linspace(10, 50, 9)
-    progress = [(float(t * t) * 1e-3, float(t), int(t * t)) for t in ts]
+    progress = [(float(t * t) * 1e-3, float(t), int(t * t), 1.0) for t in ts]
     x = thesis_run.extrapolate(progress, 100.0)
     assert x["events_growing"] == pytest.approx(1e4, rel=1e-6)
     assert x["wall_s_growing"] == pytest.approx(10.0, rel=1e-6)
@@ -167,12 +167,14 @@ def thesis_suite(capped):
               {"t": 25.0, "events": 10**7, "pair_collisions": 4 * 10**6, "wall_collisions": 10**5,
                "cell_crossings": 5 * 10**6, "E": 30.0}]
     d = {"machine": MACHINE, "config": "configs/plates_ch5.toml", "t_end": 225.0, "frame_dt": 25.0, "n_particles": 123759,
+         "dim": 3,
          "command": "granpois run ...", "max_wall_s": 1500.0, "exit_code": 75 if capped else 0, "capped": capped,
          "wall_s": 1500.0 if capped else 480.0, "cpu_s": 1400.0 if capped else 470.0, "peak_rss_bytes": 2**29,
-         "frames": frames, "progress": []}
+         "frames": frames, "progress": [(30.0, 10.0, 10**6, 2e6), (60.0, 20.0, 3 * 10**6, 4e6)]}
     if capped:
         d["extrapolation"] = {"t_reached": 100.0, "events_reached": 6e8, "wall_reached": 1490.0,
                               "events_per_time_last_quarter": 1e7, "growth_over_previous_quarter": 0.2,
+                              "energy_change_last_quarter": 0.005,
                               "wall_per_event_last_quarter": 2.5e-6, "events_constant": 1.85e9, "wall_s_constant": 4600.0,
                               "events_growing": 2.5e9, "wall_s_growing": 6200.0}
     else:
@@ -185,11 +187,13 @@ def test_render_thesis_run(capped):
     text = report.render({"thesis_run": thesis_suite(capped)})
     if capped:
         assert "**Not run to the end**" in text and "~103 min" in text  # 6200 s, the growing-rate estimate
-        # on a core of its own: 6200 s x 1400/1500 of a core = 96.4 min
-        assert "| chapter-5 plates run to t = 225, one core | < 10 min | ~96.4 min (extrapolated) | **not met** |" in text
+        assert "the flow has levelled off, so the constant rate is the likelier estimate" in text
+        # on a core of its own (1400/1500 of one): 4600 s -> 71.6 min, 6200 s -> 96.4 min
+        assert "| chapter-5 plates run to t = 225, one core | < 10 min | ~71.6 min to 96.4 min (extrapolated) | **not met** |" in text
     else:
         assert "Wall time **8 min**" in text and "**200 M events**" in text and "| 7.83 min | met |" in text
     assert "| 25 | 10 M | 4 M |" in text
+    assert "| 60 s | 20 | 3 M | 200 k | 66.7 k | 21.55 |" in text  # 2 M events over 10 time units and 30 s
 
 
 def speed_error_suite():
