@@ -42,7 +42,7 @@ validate: $(STAMP)
 	$(BIN)/granpois validate --report docs/VALIDATION.md
 
 ## bench: engine speed on the issue's cases (medians of 3 x 3 s), start-up and JIT times; writes
-## bench/results/engine_speed.* and startup.json and regenerates docs/PERFORMANCE.md (about 4 minutes)
+## bench/results/engine_speed.* and startup.json and regenerates docs/PERFORMANCE.md (about 2-3 minutes)
 bench: $(STAMP)
 	$(BIN)/python -m bench.engine_speed
 
