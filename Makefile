@@ -47,7 +47,7 @@ bench: $(STAMP)
 	$(BIN)/python -m bench.engine_speed
 
 ## bench-scaling: ns per event and bytes per particle from N = 1e3 to 1e6, 2D and 3D periodic; into
-## bench/results/scaling.* and docs/PERFORMANCE.md (about 3 minutes)
+## bench/results/scaling.* and docs/PERFORMANCE.md (about 2 minutes)
 bench-scaling: $(STAMP)
 	$(BIN)/python -m bench.scaling
 
