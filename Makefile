@@ -57,7 +57,7 @@ bench-thesis: $(STAMP)
 	$(BIN)/python -m bench.thesis_run
 
 ## speed-error: statistical error against CPU time, and the bias of each speed knob (t_c, frame interval,
-## N, bin width); into bench/results/speed_error.json, docs/speed_error.png, docs/PERFORMANCE.md (about 20 minutes)
+## N, bin width); into bench/results/speed_error.json, docs/speed_error.png, docs/PERFORMANCE.md (about 10 minutes)
 speed-error: $(STAMP)
 	$(BIN)/python -m bench.speed_error
 

@@ -26,6 +26,13 @@ def fit_inverse_sqrt(cpu_s, se) -> dict:
             "points": int(len(x))}
 
 
+def frame_cost_fit(frame_dt, cpu_per_time) -> dict:
+    """cpu_per_time = engine + per_frame / frame_dt, least squares: the engine's CPU per unit time and
+    the CPU of one frame, the same trajectory sampled at each interval."""
+    per_frame, engine = np.polyfit(1.0 / np.asarray(frame_dt, float), np.asarray(cpu_per_time, float), 1)
+    return {"engine_cpu_per_time": float(engine), "cpu_per_frame": float(per_frame)}
+
+
 def cpu_to_reach(a_fixed: float, value: float, relative: float) -> float:
     """CPU seconds until se = relative * |value| along se = a_fixed / sqrt(cpu)."""
     if not (math.isfinite(a_fixed) and math.isfinite(value)) or value == 0:

@@ -97,9 +97,17 @@ def law_levels(run, t_from: float, t_end: float, cpu_per_time: float) -> dict:
 
 
 def law_summary(levels: list[dict], value: float, total_cpu: float, key: str = "se_jackknife") -> dict:
-    """Fit se = a/sqrt(cpu) to the levels; CPU time to 1 % and 0.1 % relative error."""
+    """Fit se = a/sqrt(cpu) to the levels; CPU time to 1 % and 0.1 % relative error.
+
+    With jackknife errors the prefactor a is the whole run's (the first level): its blocks are the
+    longest, while a short window's blocks can be shorter than the correlation time, which makes its
+    error bar too small. Directly measured spreads have no such bias: a then pools all levels.
+    """
     fit = error_law.fit_inverse_sqrt([lv["cpu_s"] for lv in levels], [lv[key] for lv in levels])
-    out = {"value": value, "fit": fit, "levels": levels}
+    if key == "se_jackknife":
+        fit["a_fixed"] = levels[0][key] * math.sqrt(levels[0]["cpu_s"])
+    out = {"value": value, "fit": fit, "levels": levels, "prefactor_from": "whole run" if key == "se_jackknife"
+           else "all window lengths"}
     for label, rel in (("1pct", 0.01), ("0.1pct", 0.001)):
         cpu = error_law.cpu_to_reach(fit["a_fixed"], value, rel)
         out[f"cpu_{label}"] = cpu
@@ -264,7 +272,8 @@ def profile_rms_error(run, t_from: float) -> float:
 
 def knob_frames() -> dict:
     """Each frame interval: the same trajectory (frames never move the state), sampled more or less
-    often. CPU per unit time (the frames' cost) and the errors, scaled to FRAME_BUDGET_S by 1/sqrt."""
+    often. CPU per unit time, split into engine and frames by a fit, and the errors, scaled to
+    FRAME_BUDGET_S by the 1/sqrt law."""
     from granpois.analysis.frames import open_run
 
     rows = []
@@ -278,11 +287,11 @@ def knob_frames() -> dict:
                      "T_profile_rel_err_at_budget": profile_rms_error(run, case["t_from"]) * scale,
                      **{f"{k}_rel_err_at_budget": errs[k] / abs(values[k]) * scale for k in ("T_0", "Q")}})
         print(f"  frame_dt = {dt:g}: {sim['cpu_per_time'] * 1e3:.3f} ms CPU per unit time", flush=True)
-    base = rows[-1]["cpu_per_time"]
+    cost = error_law.frame_cost_fit([r["frame_dt"] for r in rows], [r["cpu_per_time"] for r in rows])
     for r in rows:
-        r["frame_cost_fraction"] = 1.0 - base / r["cpu_per_time"]
-        r["cpu_per_frame"] = (r["cpu_per_time"] - base) * r["frame_dt"]
-    return {"case": FRAME_CASE, "budget_s": FRAME_BUDGET_S, "rows": rows, "thesis_frame": thesis_frame_cost()}
+        r["frame_cost_fraction"] = cost["cpu_per_frame"] / r["frame_dt"] / r["cpu_per_time"]
+    return {"case": FRAME_CASE, "budget_s": FRAME_BUDGET_S, "rows": rows, "cost": cost, "N": rows[0]["N"],
+            "thesis_frame": thesis_frame_cost()}
 
 
 def thesis_frame_cost(frames: int = 3) -> dict:

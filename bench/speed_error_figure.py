@@ -52,7 +52,7 @@ def _frames_panel(ax, fr: dict) -> None:
     ax.set_xlabel("frame interval")
     ax.set_ylabel(f"relative error at {fr['budget_s']:g} s CPU [%]")
     twin = ax.twinx()
-    twin.semilogx(dt, [100 * r["frame_cost_fraction"] for r in rows], "k--", lw=0.8)
+    twin.semilogx(dt, [100 * r["frame_cost_fraction"] for r in rows], "k--", lw=0.8)  # from the cost fit
     twin.set_ylabel("share of CPU spent on frames [%] (dashed)")
     ax.set_title("frame interval: error for fixed CPU time", fontsize=9)
     ax.legend(fontsize=6)

@@ -51,16 +51,19 @@ def law_section(law: dict) -> list[str]:
              "(root mean square over its windows) and, with >= 4 windows, the standard deviation of the windows' "
              "estimates: the standard error measured directly, without the blocking assumptions. In the periodic boxes "
              "the collision frequency per particle is timed from the engine's counters (direct spread only). "
-             "CPU time is that of this process (frames included) over the window. `se = a / sqrt(cpu)` is fitted "
-             "(the exponent left free too: the law says -0.5); the CPU to 1 % and 0.1 % follows from `a`, "
-             "extrapolated along the law when the run was shorter.", ""]
+             "CPU time is that of the simulation (this process; frames every time unit included) over the window. "
+             "The exponent of se against CPU is fitted over the window lengths (the law says -0.5; flatter means "
+             "the short windows' error bars are too small, their blocks shorter than the correlation time). The "
+             "prefactor a of se = a / sqrt(cpu) is the whole run's (for the boxes: pooled over all lengths), and the "
+             "CPU to 1 % and 0.1 % follows from it, extrapolated along the law when the run was shorter.", ""]
     lines += table(["case", "N", "observable", "value", "fitted exponent", "relative SE at 1 CPU s",
                     "CPU to 1 %", "CPU to 0.1 %", "ms CPU per time unit", "jackknife / spread"], law_rows(law))
     lines += ["", "How long a run must be: the relative error ε needs CPU(ε) = CPU(1 %) x (1 % / ε)^2 on this machine, "
               "i.e. (relative SE at 1 CPU s / ε)^2 seconds; in simulated time divide by the CPU per time unit. "
-              "These hold for the N of each case: a larger system averages over more particles per time unit but "
+              "These hold for the N of each case. A larger system averages over more particles per time unit but "
               "costs proportionally more CPU per time unit, so for box averages (Q, the collision frequency) the CPU "
-              "to a given error hardly depends on N, while the simulated time to it falls as 1/N. The last column is "
+              "to a given error is expected to depend little on N, and the simulated time to it to fall as 1/N "
+              "(not measured here beyond the cases above). The last column is "
               "the jackknife's error bar "
               "over the directly measured one (median over window lengths): near 1 the error bars of `bin` are honest, "
               "below 1 they are too small for windows that short."]
@@ -101,23 +104,29 @@ def tc_section(tc: dict) -> list[str]:
 
 
 def frames_section(fr: dict) -> list[str]:
-    rows = [[f"{r['frame_dt']:g}", f"{r['cpu_per_time'] * 1e3:.3g}", f"{100 * r['frame_cost_fraction']:.1f} %",
-             f"{r['cpu_per_frame'] * 1e3:.3g}", f"{100 * r['T_profile_rel_err_at_budget']:.3g} %",
-             f"{100 * r['T_0_rel_err_at_budget']:.3g} %", f"{100 * r['Q_rel_err_at_budget']:.3g} %"] for r in fr["rows"]]
+    rows = [[f"{r['frame_dt']:g}", f"{r['cpu_per_time'] * 1e3:.3g}", f"{100 * r['frame_cost_fraction']:.0f} %",
+             f"{100 * r['T_profile_rel_err_at_budget']:.3g} %", f"{100 * r['T_0_rel_err_at_budget']:.3g} %",
+             f"{100 * r['Q_rel_err_at_budget']:.3g} %"] for r in fr["rows"]]
     best = min(fr["rows"], key=lambda r: r["T_profile_rel_err_at_budget"])
-    th = fr["thesis_frame"]
-    case = fr["case"]
+    th, cost, case = fr["thesis_frame"], fr["cost"], fr["case"]
+    per = (th["cpu_s"] - cost["cpu_per_frame"]) / (th["N"] - fr["N"])  # a frame = fixed + per x N
+    fixed = cost["cpu_per_frame"] - per * fr["N"]
     return ["#### Frame interval", "",
             f"The 2D channel of the table above from t = {case['t_from']:g} to {case['t_end']:g} with each frame "
             "interval: the trajectory is bitwise the same (frames project the state, they never move it), so only the "
-            "cost of the frames and the sampling differ. The frames' cost is the CPU per time unit above that of the "
-            f"sparsest frames; the errors are scaled to a fixed {fr['budget_s']:g} s of CPU by the 1/sqrt law.", ""] + table(
-        ["frame interval", "ms CPU per time unit", "share on frames", "ms CPU per frame", "T(y) rms rel. error",
-         "T_0 rel. error", "Q rel. error"], rows) + [
+            "cost of the frames and the sampling differ. CPU per time unit = engine + (CPU per frame) / (frame "
+            f"interval), fitted: engine {cost['engine_cpu_per_time'] * 1e3:.3g} ms per time unit, "
+            f"**{cost['cpu_per_frame'] * 1e3:.3g} ms per frame** (N = {fr['N']}). The errors are scaled to a fixed "
+            f"{fr['budget_s']:g} s of CPU by the 1/sqrt law.", ""] + table(
+        ["frame interval", "ms CPU per time unit", "share on frames", "T(y) rms rel. error", "T_0 rel. error",
+         "Q rel. error"], rows) + [
         "", f"Smallest profile error for the CPU: frame interval {best['frame_dt']:g}. Frames closer than the "
-        "correlation time of the profile add cost but no independent samples.",
-        f"A frame of the chapter-5 system (N = {th['N']}) costs {th['cpu_s']:.3g} s CPU and {th['bytes'] / 2**20:.1f} MiB "
-        "on disk (written for real into run.h5)."]
+        "correlation time of the profile add cost but no independent samples; sparser ones waste the engine's work.",
+        f"A frame of the chapter-5 system (N = {th['N']}) costs {th['cpu_s'] * 1e3:.3g} ms CPU and "
+        f"{th['bytes'] / 2**20:.1f} MiB on disk (written for real into run.h5): "
+        f"{th['cpu_s'] / cost['cpu_per_frame']:.2g} x the small channel's frame for {th['N'] / fr['N']:.0f} x the "
+        f"particles. Through the two: {fixed * 1e3:.3g} ms per frame plus {per * 1e6:.2g} µs per particle, so below "
+        f"N ~ {fixed / per:.1g} most of a frame's cost is fixed."]
 
 
 def n_section(kn: dict) -> list[str]:

@@ -30,6 +30,12 @@ def test_fit_inverse_sqrt_other_law_and_bad_points():
     assert math.isnan(error_law.fit_inverse_sqrt([1.0], [1.0])["exponent"])
 
 
+def test_frame_cost_fit():
+    dt = np.array([0.1, 1.0, 10.0])
+    fit = error_law.frame_cost_fit(dt, 0.02 + 0.01 / dt)  # 20 ms per time unit of engine, 10 ms a frame
+    assert fit["engine_cpu_per_time"] == pytest.approx(0.02) and fit["cpu_per_frame"] == pytest.approx(0.01)
+
+
 def test_cpu_to_reach():
     # se = 0.1 / sqrt(cpu) on a value of 2: 1 % is se = 0.02, at cpu = 25
     assert error_law.cpu_to_reach(0.1, 2.0, 0.01) == pytest.approx(25.0)
@@ -207,7 +213,7 @@ def speed_error_suite():
     tc_row = {**tc_ref, "t_c": 1e-2, "tc_elastic_fraction": 0.3, "cpu_per_time": 0.0125, "speedup": 1.6,
               **{k + "_bias": -0.1 for k in ("E", "U", "omega", "dissipation")},
               **{k + "_bias_err": 0.01 for k in ("E", "U", "omega", "dissipation")}}
-    frame = {"frame_dt": 1.0, "cpu_per_time": 0.02, "frame_cost_fraction": 0.5, "cpu_per_frame": 0.01,
+    frame = {"frame_dt": 1.0, "cpu_per_time": 0.02, "frame_cost_fraction": 0.5,
              "T_profile_rel_err_at_budget": 0.02, "T_0_rel_err_at_budget": 0.03, "Q_rel_err_at_budget": 0.004}
     n_row = {"N": 100, "vs_enskog": -0.02, "vs_enskog_err": 0.001, "vs_largest": -0.021, "vs_largest_err": 0.0014,
              "cpu_per_time": 1e-4, "cpu_per_million_collisions": 2.5}
@@ -220,6 +226,7 @@ def speed_error_suite():
             "knobs": {"t_c": {"case": {"config": "c.toml", "set": {"e_n": 0.7}}, "t_from": 300.0, "relax": 50.0,
                               "measure": 300.0, "rows": [tc_ref, tc_row]},
                       "frame_dt": {"case": {"t_from": 200.0, "t_end": 700.0}, "budget_s": 60.0, "rows": [frame],
+                                   "cost": {"engine_cpu_per_time": 0.01, "cpu_per_frame": 0.01}, "N": 1486,
                                    "thesis_frame": {"N": 123759, "cpu_s": 0.06, "bytes": 7.4e6}},
                       "N": {"nu": 0.15, "pairs": 2e6, "dims": {"2": [n_row]}},
                       "bin_width": {"cpu_s": 80.0, "rows": [bin_row],
@@ -235,3 +242,19 @@ def test_render_speed_error():
     assert "| 2D | 100 | -2.00 % ± 0.10 |" in text
     assert "| 21 | 3.00 | +2.00 % | 1.00 % | 25 s |" in text
     assert "![speed against error](speed_error.png)" in text
+    assert "**10 ms per frame** (N = 1486)" in text and "6 x the small channel's frame for 83 x the particles" in text
+    # (60 - 10) ms over 122273 particles: 0.41 us each, 9.4 ms fixed; equal at N ~ 2e4
+    assert "9.39 ms per frame plus 0.41 µs per particle, so below N ~ 2e+04" in text
+
+
+def test_law_summary_prefactor():
+    from bench.speed_error import law_summary
+
+    # the whole run (cpu 100 s) has se 0.01; shorter windows' jackknife bars are too small (exponent -0.25)
+    levels = [{"cpu_s": 100.0 / 2**k, "se_jackknife": 0.01 * 2 ** (k / 4)} for k in range(4)]
+    s = law_summary(levels, 2.0, 100.0)
+    assert s["fit"]["a_fixed"] == pytest.approx(0.1)  # 0.01 sqrt(100): the whole run's
+    assert s["cpu_1pct"] == pytest.approx(25.0) and s["reached_1pct"]
+    assert s["cpu_0.1pct"] == pytest.approx(2500.0) and not s["reached_0.1pct"]
+    spread = [{"cpu_s": c, "se_spread": 0.1 / math.sqrt(c)} for c in (1.0, 4.0)]
+    assert law_summary(spread, 1.0, 4.0, key="se_spread")["fit"]["a_fixed"] == pytest.approx(0.1)
