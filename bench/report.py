@@ -8,7 +8,9 @@ which target measures it. Nothing here measures anything.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
+HISTORY = Path(__file__).resolve().parent / "HISTORY.md"
 TARGETS = {"engine_speed": "make bench", "startup": "make bench", "scaling": "make bench-scaling",
            "thesis_run": "make bench-thesis", "speed_error": "make speed-error"}
 TITLES = {"engine_speed": "Engine speed", "startup": "Start-up and JIT compilation",
@@ -253,13 +255,17 @@ def render(suites: dict) -> str:
              "processes does not count, but shared caches and memory bandwidth still do; rates drift from minute to "
              "minute, ratios within one section less. Numbers are medians of repeats where a suite repeats.", "",
              ] + targets(suites) + ["", "## Goals", ""] + goals(suites) + [
-             "", "The issue's speed goal against the peer code (1.5x) is not measured by these suites."]
+             "", "The issue's speed goal against the peer code (1.5x) is not measured by these suites: the peer is "
+             "built and run outside this repository; its latest back-to-back ratios are in the last section "
+             "(granpois ~0.75x the peer: **not met**)."]
     for name in ("engine_speed", "startup", "scaling", "thesis_run", "speed_error"):
         lines += ["", f"## {TITLES[name]}", ""]
         if name not in suites:
             lines.append(f"Not measured yet: run `{TARGETS[name]}`.")
         else:
             lines += _renderer(name)(suites[name])
+    if HISTORY.exists():  # the hand-kept record of optimisations and of the peer comparison
+        lines += [""] + HISTORY.read_text().rstrip("\n").splitlines()
     return "\n".join(lines) + "\n"
 
 

@@ -258,3 +258,14 @@ def test_law_summary_prefactor():
     assert s["cpu_0.1pct"] == pytest.approx(2500.0) and not s["reached_0.1pct"]
     spread = [{"cpu_s": c, "se_spread": 0.1 / math.sqrt(c)} for c in (1.0, 4.0)]
     assert law_summary(spread, 1.0, 4.0, key="se_spread")["fit"]["a_fixed"] == pytest.approx(0.1)
+
+
+def test_render_appends_the_hand_kept_history(tmp_path, monkeypatch):
+    history = tmp_path / "HISTORY.md"
+    history.write_text("## Optimisations\n\n| change | gain |\n")
+    monkeypatch.setattr(report, "HISTORY", history)
+    text = report.render({})
+    assert text.rstrip().endswith("| change | gain |")
+    assert text.index("## Optimisations") > text.index("## Engine speed")
+    monkeypatch.setattr(report, "HISTORY", tmp_path / "absent.md")
+    assert "## Optimisations" not in report.render({})
