@@ -109,13 +109,24 @@ LEDGER_CASES = {
 def _ledger_run(keys: dict, collisions_per_particle: float) -> tuple[float, float]:
     """Relative closure of the energy and momentum ledgers after the run."""
     s = initial_system(from_dict(keys))
-    g = s.params[codes.P_G]
-    e0, p0 = s.kinetic_energy_at(0.0), s.velocities_at(0.0).sum(axis=0)
-    x0 = s.unwrapped_positions_at(0.0)[:, 0].sum()
+    start = _ledger_start(s)
     # A periodic box with gravity free-falls and cools: collisions dry up while crossings pile up,
     # so the run is also capped in events.
     _advance(s, pairs=int(collisions_per_particle * s.n), max_events=2 * 10**6)
+    return _ledger_closure(s, start)
+
+
+def _ledger_start(s: System) -> tuple:
+    """(kinetic energy, momentum, sum of x) now: the opening balance of the ledgers."""
     t = s.t
+    return s.kinetic_energy_at(t), s.velocities_at(t).sum(axis=0), s.unwrapped_positions_at(t)[:, 0].sum()
+
+
+def _ledger_closure(s: System, start: tuple) -> tuple[float, float]:
+    """Relative closure of the energy ledger (E - E0 = work of g - losses) and the momentum ledger
+    (P - P0 = wall impulse + N g t along x) since `start`, which must be taken at t = 0."""
+    e0, p0, x0 = start
+    g, t = s.params[codes.P_G], s.t
     e, p = s.kinetic_energy_at(t), s.velocities_at(t).sum(axis=0)
     work = g * (s.unwrapped_positions_at(t)[:, 0].sum() - x0)
     lost = s.acc[codes.A_ELOSS_PAIR] + s.acc[codes.A_ELOSS_WALL]
@@ -661,9 +672,7 @@ def check_dense_inelastic_stress_run() -> Check:
 
     s = initial_system(from_dict(STRESS_RUN))
     s.params[codes.P_OVERLAP_TOL] = STRESS_OVERLAP_TOL  # any collision found deeper than this stops the run
-    g = s.params[codes.P_G]
-    e0, p0 = s.kinetic_energy_at(0.0), s.velocities_at(0.0).sum(axis=0)
-    x0 = s.unwrapped_positions_at(0.0)[:, 0].sum()
+    start = _ledger_start(s)
     box = np.asarray(s.box[: s.dim])
     gaps, status, done = [], 0, 0
     for _ in range(20):  # 20 legs; the state between legs is sampled for the closest pair
@@ -673,13 +682,7 @@ def check_dense_inelastic_stress_run() -> Check:
             break
         gaps.append(_min_gap(s.positions_at(s.t)[0], box))
     t = s.t
-    e, p = s.kinetic_energy_at(t), s.velocities_at(t).sum(axis=0)
-    work = g * (s.unwrapped_positions_at(t)[:, 0].sum() - x0)
-    lost = s.acc[codes.A_ELOSS_PAIR] + s.acc[codes.A_ELOSS_WALL]
-    energy = abs(e - e0 - work + lost) / max(e, e0, abs(work), lost)
-    expected_p = p0 + s.acc[codes.A_WALL_IMPULSE:codes.A_WALL_IMPULSE + s.dim]
-    expected_p[0] += s.n * g * t
-    momentum = float(np.max(np.abs(p - expected_p))) / max(1.0, s.n * g * t)
+    energy, momentum = _ledger_closure(s, start)
     overlap = max(0.0, -min(gaps)) if gaps else math.inf
     ok = status < 10 and done == STRESS_EVENTS
     measured = max(energy, momentum) if ok and overlap < STRESS_OVERLAP_TOL else math.inf
