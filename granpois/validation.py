@@ -396,7 +396,9 @@ def check_sonine_a2_2d() -> Check:
 
 @check(quick=False)
 def check_sonine_a2_3d() -> Check:
-    return _sonine_check(3, 1000, 0.01, 0.5, 20, 10.0, 30.0)  # a2 = 0.052: 4e5 samples resolve it
+    # a2 = 0.052. 60 replicas: with 20 the replica spread itself is uncertain by ~16 %, and two runs of
+    # the same 20 seeds on different cell grids gave 0.053 and 0.044 (120 replicas: 0.049 +- 0.0012)
+    return _sonine_check(3, 1000, 0.01, 0.5, 60, 10.0, 30.0)
 
 
 @check(quick=False)
