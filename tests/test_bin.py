@@ -407,6 +407,39 @@ def test_error_bars_match_the_scatter_of_independent_runs(realisations):
     assert realisations[0].block["frames"] >= 16  # blocks much longer than 2 tau_int
 
 
+def test_q_error_bars_follow_the_slow_mean_flow(tmp_path):
+    """A slow common mode of U_x (AR(1), rho = 0.95: 2 tau_int ~ 40 frames) under fast per-bin noise.
+    Each bin's own error is dominated by the fast part, so blocks chosen from the bins alone stay short
+    (32 frames) and Q's error bar comes out at 0.59 of its spread; the block choice must follow the mean
+    flow. 16 realisations: the spread is known to ~18 %, hence a factor 1.6."""
+    rng = np.random.default_rng(99)
+    cfg = channel(W=20.0, L=20.0)
+    F, q, q_err = 3000, [], []
+    for k in range(16):
+        pos, vel = random_realisation(rng, F=F, rho=0.0, A=0.0)
+        g = np.zeros(F)
+        for t in range(1, F):
+            g[t] = 0.95 * g[t - 1] + math.sqrt(1 - 0.95**2) * rng.normal()
+        vel[..., 0] += 0.05 * g[:, None]
+        run_dir = write_run(tmp_path / f"slow{k}", cfg, np.arange(F) * 1.0, pos, vel, bulk=True)
+        r = profiles.compute(run_dir, profiles.BinOptions(bins=(10,), t_from=0.0))
+        q.append(r.whole["Q"])
+        q_err.append(r.whole_err["Q"])
+    ratio = np.std(q, ddof=1) / math.sqrt(np.mean(np.square(q_err)))
+    assert 1 / 1.6 < ratio < 1.6, (ratio, r.block)
+
+
+def test_integrated_time_of_known_series():
+    """White noise: 1/2. AR(1) with rho: (1 + rho) / (2 (1 - rho)), 9.5 at rho = 0.9; within 20 %
+    (the estimate's own noise at 2e4 samples is ~10 %)."""
+    rng = np.random.default_rng(5)
+    assert profiles.integrated_time(rng.normal(size=20000)) < 0.6
+    x = np.zeros(20000)
+    for t in range(1, len(x)):
+        x[t] = 0.9 * x[t - 1] + rng.normal()
+    assert profiles.integrated_time(x) == pytest.approx(9.5, rel=0.2)
+
+
 # --- transient ---------------------------------------------------------------------------------
 def test_transient_detection():
     rng = np.random.default_rng(7)

@@ -491,6 +491,37 @@ def time_window(run: RunInfo, opts: BinOptions, energy) -> tuple[int, int, dict]
     return i0, i1, window
 
 
+MEAN_FLOW_BLOCKS_PER_TAU = 20  # batch-means variance bias ~ tau / B
+
+
+def _mean_flow(sums: dict) -> np.ndarray:
+    """Mean stream-wise velocity of all particles per sub-block: the flow's slowest mode, which the
+    mass flux Q and the wall slip follow (it relaxes on the viscous time across the channel)."""
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return sums["s1"][:, 0, :].sum(axis=-1) / sums["c"].sum(axis=-1)
+
+
+def integrated_time(x: np.ndarray) -> float:
+    """Integrated autocorrelation time of a series, in samples (1/2 for white noise), by Geyer's
+    initial positive sequence: 1/2 + sum of rho(t) over the lag pairs (2k, 2k+1) as long as each
+    pair's sum stays positive. It keeps a weak slow tail under fast noise, which a fixed window drops."""
+    x = np.asarray(x, dtype=np.float64)
+    x = x[np.isfinite(x)]
+    n = len(x)
+    if n < 4:
+        return 0.5
+    x = x - x.mean()
+    f = np.fft.rfft(x, 2 * n)
+    acf = np.fft.irfft(f * np.conj(f))[:n]
+    if acf[0] <= 0:
+        return 0.5
+    rho = acf / acf[0]
+    pairs = rho[: n - n % 2].reshape(-1, 2).sum(axis=1)  # Gamma_k = rho(2k) + rho(2k+1), Gamma_0 includes rho(0)
+    stop = np.flatnonzero(pairs <= 0)
+    k = stop[0] if len(stop) else len(pairs)
+    return float(max(0.5, pairs[:k].sum() - 0.5))
+
+
 def choose_block(acc: Accumulator, grid: BinGrid, dim: int, opts: BinOptions) -> tuple[int, dict, list]:
     """Sub-blocks per block (m) by the blocking plateau criterion; returns m, a report, warnings.
     Shared by bin and vdf (vdf's moments use the same blocks)."""
@@ -520,12 +551,22 @@ def choose_block(acc: Accumulator, grid: BinGrid, dim: int, opts: BinOptions) ->
         met &= bool(ok)
         report["choice_by_field"][name] = pick * base
         choice = max(choice, pick)
+    # The mean flow (Q, the wall slip) decorrelates far slower than a bin's own noise, which the median
+    # over bins hides: blocks must also be >= MEAN_FLOW_BLOCKS_PER_TAU integrated times of it.
+    tau = integrated_time(_mean_flow(acc.sums))
+    need = next((m for m in levels if m >= MEAN_FLOW_BLOCKS_PER_TAU * tau), None)
+    report["mean_flow_tau_int_frames"] = float(f"{tau * base:.4g}")
+    report["choice_by_field"]["mean flow"] = (need or levels[-1]) * base
+    met &= need is not None
+    choice = max(choice, need or levels[-1])
     if not met:
         warnings.append(f"the window ({F} frames) is too short for the blocking criterion: error bars from the "
                         f"longest blocks tried ({levels[-1] * base} frames, {F // (levels[-1] * base)} blocks) may "
                         f"be underestimates; run longer or set --block")
     report["method"] = ("automatic: blocking (Flyvbjerg-Petersen) with the Lee et al. (2011) criterion "
-                        "B^3 > 2 N (SE_B/SE_1)^4, median over bins, max over count, Ux, T")
+                        "B^3 > 2 N (SE_B/SE_1)^4, median over bins, max over count, Ux, T; and blocks >= "
+                        f"{MEAN_FLOW_BLOCKS_PER_TAU} integrated correlation times of the mean flow (Geyer's initial "
+                        "positive sequence), which sets the errors of Q and the wall slip")
     return choice, report, warnings
 
 
