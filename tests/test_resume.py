@@ -14,8 +14,9 @@ from granpois.config import from_dict
 from granpois.io import checkpoint
 from granpois.simulation import EXIT_INTERRUPTED, Run
 
+# stress_bins on: the stress accumulators (state/acc) must continue bit for bit too
 KEYS = dict(geometry="channel", nu=0.2, W_d=16.0, L_W=1.5, e_n=0.9, beta_w=0.2, t_end=30.0, frame_dt=1.0,
-            checkpoint_dt=7.0)
+            stress_bins=8, checkpoint_dt=7.0)
 
 
 def final_state(run_dir):
