@@ -7,6 +7,7 @@ cellc (N, 3) int64 cell coordinates (z = 0 in 2D); chead (ncells,), cnext/cprev 
 """
 
 import numpy as np
+
 from .jit import kernel
 
 

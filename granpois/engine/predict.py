@@ -7,9 +7,8 @@ Only the particle's own event row `ev[i]` is written; the caller updates the cal
 
 import math
 
-from .jit import inlined, kernel
-
 from .codes import CROSS, EV_CPARTNER, EV_CPCOUNT, EV_KIND, EV_PARTNER, EV_PCOUNT, NONE, PAIR, TLOC, VX, VY, VZ, WALL, X, Y, Z
+from .jit import inlined, kernel
 from .roots import linear_crossing, pair_time, parabolic_crossing, wall_time
 
 INF = math.inf
