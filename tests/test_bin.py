@@ -429,6 +429,20 @@ def test_q_error_bars_follow_the_slow_mean_flow(tmp_path):
     assert 1 / 1.6 < ratio < 1.6, (ratio, r.block)
 
 
+def test_a_window_short_against_the_mean_flow_is_flagged(tmp_path):
+    """300 frames of a mean flow correlated over ~20 frames: 8 blocks of 20 tau_int do not fit, and the
+    warning says that the mean flow is the reason (and how long its blocks must be)."""
+    rng = np.random.default_rng(3)
+    pos, vel = random_realisation(rng, F=300, rho=0.0, A=0.0)
+    g = np.zeros(300)
+    for t in range(1, 300):
+        g[t] = 0.95 * g[t - 1] + math.sqrt(1 - 0.95**2) * rng.normal()
+    vel[..., 0] += 0.5 * g[:, None]
+    run_dir = write_run(tmp_path / "short", channel(W=20.0, L=20.0), np.arange(300) * 1.0, pos, vel, bulk=True)
+    r = profiles.compute(run_dir, profiles.BinOptions(bins=(10,), t_from=0.0))
+    assert any("too short" in w and "mean flow" in w for w in r.warnings), r.warnings
+
+
 def test_integrated_time_of_known_series():
     """White noise: 1/2. AR(1) with rho: (1 + rho) / (2 (1 - rho)), 9.5 at rho = 0.9; within 20 %
     (the estimate's own noise at 2e4 samples is ~10 %)."""

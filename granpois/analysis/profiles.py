@@ -560,7 +560,10 @@ def choose_block(acc: Accumulator, grid: BinGrid, dim: int, opts: BinOptions) ->
     met &= need is not None
     choice = max(choice, need or levels[-1])
     if not met:
-        warnings.append(f"the window ({F} frames) is too short for the blocking criterion: error bars from the "
+        why = "" if need is not None else (
+            f" (the mean flow, which Q and the wall slip follow, is correlated over {tau * base:.3g} frames and needs "
+            f"blocks of {MEAN_FLOW_BLOCKS_PER_TAU * tau * base:.0f})")
+        warnings.append(f"the window ({F} frames) is too short for the blocking criterion{why}: error bars from the "
                         f"longest blocks tried ({levels[-1] * base} frames, {F // (levels[-1] * base)} blocks) may "
                         f"be underestimates; run longer or set --block")
     report["method"] = ("automatic: blocking (Flyvbjerg-Petersen) with the Lee et al. (2011) criterion "
