@@ -12,6 +12,7 @@ from pathlib import Path
 import click
 
 from . import __version__
+from .cli_options import window_options
 
 EXIT_ERROR, EXIT_USAGE, EXIT_INTERRUPTED = 1, 2, 75
 
@@ -127,11 +128,7 @@ def _command_line(ctx: click.Context, run_dir: Path) -> str:
 @click.argument("run_dir", type=click.Path(file_okay=False, path_type=Path))
 @click.option("--bins", metavar="N|NY,NZ", help="Bins across the walls (NY,NZ: a y-z grid in the duct); default: "
               "width between d and 2d (thesis eq. 2.22); periodic: one bin.")
-@click.option("--from", "t_from", type=float, metavar="T0", help="Window start (default: the end of the transient "
-              "detected from E(t)).")
-@click.option("--to", "t_to", type=float, metavar="T1", help="Window end (default: the last frame).")
-@click.option("--fluct", type=click.Choice(["mean", "instant"]), default="mean", show_default=True,
-              help="Fluctuations about the time-averaged bin mean, or the instantaneous one (eq. 2.23).")
+@window_options
 @click.option("--average", type=click.Choice(["weighted", "literal"]), default="weighted", show_default=True,
               help="Density-weighted averages over all samples, or time averages of per-frame bin means (eqs. 2.24-2.25).")
 @click.option("--smooth", type=int, default=1, show_default=True, metavar="N",

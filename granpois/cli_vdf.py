@@ -11,6 +11,8 @@ from pathlib import Path
 
 import click
 
+from .cli_options import window_options
+
 
 @click.command("vdf")
 @click.argument("run_dir", type=click.Path(file_okay=False, path_type=Path))
@@ -20,11 +22,7 @@ import click
               "Moments are written for every bin.")
 @click.option("--nbins", metavar="N|NY,NZ", help="The bin grid, as `granpois bin --bins`: bins across the walls "
               "(NY,NZ: a y-z grid in the duct); default: width between d and 2d (thesis eq. 2.22).")
-@click.option("--from", "t_from", type=float, metavar="T0", help="Window start (default: the end of the transient "
-              "detected from E(t), as bin).")
-@click.option("--to", "t_to", type=float, metavar="T1", help="Window end (default: the last frame).")
-@click.option("--fluct", type=click.Choice(["mean", "instant"]), default="mean", show_default=True,
-              help="Fluctuations about the time-averaged bin mean, or the instantaneous one (eq. 2.23).")
+@window_options
 @click.option("--block", type=int, metavar="FRAMES", help="Frames per block for the error bars (default: "
               "automatic, as bin).")
 @click.option("--range", "c_range", type=float, default=10.0, show_default=True, metavar="C",

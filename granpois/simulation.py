@@ -19,6 +19,7 @@ from . import __version__
 from .config import Config
 from .config import load as load_config
 from .engine import codes
+from .io import STRESS_OBSERVABLE
 from .errors import EngineError, Interrupted, RunDirError  # noqa: F401 - Interrupted is part of this API
 from .progress import Progress
 
@@ -40,9 +41,6 @@ OBSERVABLES = {  # name: (shape given dim, dtype), as stored under /observables
     "virial": (lambda dim: (dim, dim), np.float64),
     "path_length": (lambda dim: (), np.float64),
 }
-
-
-STRESS_OBSERVABLE = "collisional_stress"  # (stress_bins, 3): cumulative xx, xy, yy sums (engine/codes.py)
 
 
 def observable_shapes(config) -> dict:

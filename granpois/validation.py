@@ -411,8 +411,9 @@ def check_sonine_a2_3d_e09() -> Check:
 
 
 # --- elastic Poiseuille flow (anchors §4) ------------------------------------------------------
+POISEUILLE_BINS = 38  # bins 5 d wide; the engine sums the collisional stress in the same bins
 POISEUILLE = dict(geometry="channel", nu=0.02, W_d=190.0, L_W=100.0 / 190.0, e_n=1.0, e_w=1.0, beta_w=0.0,
-                  t_c=0.0, stress_bins=38, t_end=60000.0, frame_dt=2.0, checkpoint_dt=1e9, checkpoint_wall_s=1e9)
+                  t_c=0.0, stress_bins=POISEUILLE_BINS, t_end=60000.0, frame_dt=2.0, checkpoint_dt=1e9, checkpoint_wall_s=1e9)
 POISEUILLE_FROM = 1500.0  # E(t) is steady from t ~ 1200 on
 POISEUILLE_LENGTH = {-0.9: dict(t_end=40000.0)}  # the hotter flow collides faster: as many collisions
 
@@ -436,7 +437,7 @@ def _poiseuille(beta_w: float = 0.0):
         run_dir = Path(tmp) / "run"
         Run.create(from_dict({**POISEUILLE, "beta_w": beta_w, **POISEUILLE_LENGTH.get(beta_w, {})}),
                    run_dir).advance(quiet=True)
-        r = profiles.compute(run_dir, profiles.BinOptions(bins=(38,), t_from=POISEUILLE_FROM))
+        r = profiles.compute(run_dir, profiles.BinOptions(bins=(POISEUILLE_BINS,), t_from=POISEUILLE_FROM))
     W = POISEUILLE["W_d"]
     y = r.coords["y"] - W / 2
     n_mean = float(np.mean(r.fields["nu"])) / (math.pi / 4)
@@ -466,7 +467,7 @@ def check_poiseuille_bimodality() -> Check:
     bgk = 5.0 * g_star ** 2
     return Check("poiseuille_bimodality", "2D channel, elastic, nu = 0.02, W = 190 d, L = 100 d, beta_w = 0 "
                  f"(anchors §4.3 P2); g* = g lambda0 / (2 T_c) = {g_star:.4f}",
-                 f"t = 0 .. {POISEUILLE['t_end']:g}, binned from t = {POISEUILLE_FROM:g} in 38 bins; fit over "
+                 f"t = 0 .. {POISEUILLE['t_end']:g}, binned from t = {POISEUILLE_FROM:g} in {POISEUILLE_BINS} bins; fit over "
                  f"|y| <= W/2 - 2 lambda0; a/T_c = {c2 / c0:.3g} +- {d2 / c0:.2g} (BGK: 5 g*^2 = {bgk:.3g})",
                  c2 / d2, 1.0, 5.0, 0.0,
                  "a local temperature minimum at the centre (the bimodal profile of Tij & Santos; Navier-Stokes has "
@@ -478,14 +479,14 @@ def check_poiseuille_bimodality() -> Check:
 def check_poiseuille_momentum_balance() -> Check:
     """The total shear stress (kinetic + collisional, per bin) against g times the integrated density."""
     y, f, e, lam, _, _ = _poiseuille()
-    h = POISEUILLE["W_d"] / 38
+    h = POISEUILLE["W_d"] / POISEUILLE_BINS
     G = np.cumsum(f["n"]) * h - f["n"] * h / 2  # g int n dy (g = 1) at the bin centres ...
     G -= f["n"].sum() * h / 2  # ... from the centreline (the fit region is symmetric about it)
     (slope, _), (d_slope, _) = _weighted_fit([G, np.ones_like(G)], f["Pxy"], e["Pxy"])
     (kin, _), _ = _weighted_fit([G, np.ones_like(G)], f["n"] * f["Txy"], e["Pxy"])
     share = float(np.sum(np.abs(f["Pxy_coll"])) / np.sum(np.abs(f["Pxy"])))
     return Check("poiseuille_momentum_balance", "2D channel, elastic, nu = 0.02, W = 190 d, L = 100 d, beta_w = 0 "
-                 "(anchors §4.1, §4.3 P1)", f"as poiseuille_bimodality, engine stress bins = the 38 bins; fit "
+                 "(anchors §4.1, §4.3 P1)", f"as poiseuille_bimodality, engine stress bins = the {POISEUILLE_BINS} bins; fit "
                  f"P_xy = s g int_0^y n dy' over |y| <= W/2 - 2 lambda0; collisional share of P_xy {share:.3f}; "
                  f"kinetic stress alone: s = {kin:.4f}", slope, d_slope, 1.0, math.hypot(0.01, 3 * d_slope),
                  "exact steady momentum balance dP_xy/dy = rho g (anchors §4.1): 1 % for the bin discretisation "

@@ -34,6 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ConfigError, RunDirError
+from ..io import STRESS_OBSERVABLE as STRESS
 from . import kinetic
 from .binning import AXIS_NAMES, BinGrid, make_grid, per_frame_sums
 from .frames import RunInfo, iter_frames, open_run, read_observable
@@ -44,7 +45,6 @@ MIN_BLOCKS = 8
 BAND_SIGMAS = 3.0
 BLOCK_FIELDS = ("count", "Ux", "T")
 OBSERVABLE_INCREMENTS = ("path_length", "pair_collisions", "wall_collisions")
-STRESS = "collisional_stress"  # per-frame cumulative sums of the engine's stress bins (config stress_bins)
 
 
 def stress_grouping(run: RunInfo, grid: BinGrid) -> int:
@@ -53,7 +53,7 @@ def stress_grouping(run: RunInfo, grid: BinGrid) -> int:
     The engine sums the collisional stress in `stress_bins` uniform bins across y; they fit a y-only
     grid whose bin count divides stress_bins.
     """
-    nsb = getattr(run.config, "stress_bins", 0)
+    nsb = run.config.stress_bins
     if nsb <= 0 or grid.axes != (1,) or nsb % grid.counts[0]:
         return 0
     return nsb // grid.counts[0]
