@@ -26,6 +26,7 @@ COLLAPSE_COUNT = 10000
 LATTICE_GAP = 1e-6  # smallest lattice spacing is 1 + this (no contact at t = 0)
 SORT_MIN_N = 4096  # below this the particle table fits in L2 and renumbering buys nothing
 SORT_EVENTS_PER_PARTICLE = 20
+FRAME_CHECK_MIN_EVENTS = 1000  # a check of the co-moving frame costs O(N): at most one per N events
 
 ARRAYS = ("P", "ev", "cand_t", "ncoll", "rapid", "image", "cellc", "chead", "cnext", "cprev",
           "heap_key", "heap_id", "heap_pos", "pid", "box", "ncell", "cellw", "walls", "wrap_cell", "wrap_shift", "params",
@@ -91,21 +92,32 @@ class System:
         slots[self.pid] = np.arange(self.n)
         return slots
 
+    def frame_at(self, t: float) -> tuple[float, int, float]:
+        """The simulation frame at time t (engine/frame.py): lab x = frame x + offset + wraps * L,
+        lab v_x = frame v_x + velocity. Returns (offset, wraps, velocity); all zero in the lab frame."""
+        acc = self.acc
+        u = float(acc[codes.A_UFRAME])
+        x = float(acc[codes.A_XFRAME]) + u * (t - float(acc[codes.A_TFRAME]))
+        wraps = math.floor(x / self.box[0])
+        return x - wraps * self.box[0], int(acc[codes.A_XWRAPS]) + wraps, u
+
     def velocities_at(self, t: float) -> np.ndarray:
-        """(N, dim) velocities at time t."""
+        """(N, dim) lab-frame velocities at time t."""
         P = self.P[self.slot_of()]
         v = P[:, codes.VX:codes.VX + self.dim].copy()
-        v[:, 0] += self.params[codes.P_G] * (t - P[:, codes.TLOC])
+        v[:, 0] += self.params[codes.P_G] * (t - P[:, codes.TLOC]) + self.acc[codes.A_UFRAME]
         return v
 
     def positions_at(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        """(N, dim) positions at time t wrapped into the box, and (N, dim) image counts."""
+        """(N, dim) lab-frame positions at time t wrapped into the box, and (N, dim) image counts."""
         slots = self.slot_of()
         P = self.P[slots]
         dt = t - P[:, codes.TLOC]
         r = P[:, :self.dim] + P[:, codes.VX:codes.VX + self.dim] * dt[:, None]
-        r[:, 0] += 0.5 * self.params[codes.P_G] * dt * dt
+        offset, wraps, _ = self.frame_at(t)
+        r[:, 0] += 0.5 * self.params[codes.P_G] * dt * dt + offset
         image = self.image[slots, :self.dim]
+        image[:, 0] += wraps
         for a in range(self.dim):
             if not self.walls[a]:
                 shift = np.floor(r[:, a] / self.box[a])
@@ -114,10 +126,10 @@ class System:
         return r, image
 
     def pending_path(self, t: float) -> float:
-        """Distance travelled since each particle's last event (not yet in the path accumulator)."""
+        """Lab-frame distance travelled since each particle's last event (not yet in the path accumulator)."""
         dt = t - self.P[:, codes.TLOC]
         d = self.P[:, codes.VX:codes.VX + self.dim] * dt[:, None]
-        d[:, 0] += 0.5 * self.params[codes.P_G] * dt * dt
+        d[:, 0] += (0.5 * self.params[codes.P_G] * dt + self.acc[codes.A_UFRAME]) * dt
         return float(np.sqrt((d * d).sum(axis=1)).sum())
 
     def unwrapped_positions_at(self, t: float) -> np.ndarray:
@@ -205,17 +217,33 @@ def auto_cell_aspect(config: Config) -> float:
     per collision in the 2D channels of the benchmark). Measured at the benchmark's start of flow:
     x cells 2-4 times longer were 1.5x faster in the 2D channel (N = 1e4, nu = 0.1) and 2 times
     longer 1.16x faster in the 3D duct (N = 124k); without walls or gravity there is no mean flow.
+    In the co-moving frame (the default there) the mean flow crosses no cells and square cells are
+    best again: the thesis plates at t = 143 did 189 k collisions per CPU second with aspect 1 and
+    164 k with aspect 2 (lab frame, aspect 2: 106 k); the developed `make demo` channel (nu = 0.1):
+    731 k and 446 k (lab frame, aspect 3: 411 k; N = 229, short runs).
     """
     if config.cell_aspect:
         return config.cell_aspect
-    if config.g > 0 and any(config.walls):
+    if driven_channel(config) and config.frame == "lab":
         return 3.0 if config.dim == 2 else 2.0
     return 1.0
+
+
+def driven_channel(config: Config) -> bool:
+    """Gravity and walls: a mean flow along x."""
+    return config.g > 0 and any(config.walls)
 
 
 def sort_interval(n: int) -> int:
     """Events between renumberings in cell order: off for systems that fit in cache anyway."""
     return 0 if n < SORT_MIN_N else SORT_EVENTS_PER_PARTICLE * n
+
+
+def frame_interval(config: Config, n: int) -> int:
+    """Events between checks of the co-moving frame (0: the lab frame; see engine/frame.py)."""
+    if config.frame == "lab" or (config.frame == "auto" and not driven_channel(config)):
+        return 0
+    return max(n, FRAME_CHECK_MIN_EVENTS)
 
 
 def make_params(config: Config, n: int) -> np.ndarray:
@@ -230,6 +258,7 @@ def make_params(config: Config, n: int) -> np.ndarray:
     params[codes.P_COLLAPSE_DT] = COLLAPSE_DT
     params[codes.P_COLLAPSE_COUNT] = COLLAPSE_COUNT
     params[codes.P_SORT_EVERY] = sort_interval(n)
+    params[codes.P_FRAME_EVERY] = frame_interval(config, n)
     return params
 
 
@@ -258,7 +287,7 @@ def from_particles(config: Config, positions: np.ndarray, velocities: np.ndarray
     cprev = np.full(n, -1, dtype=np.int64)
     heap_key, heap_id, heap_pos = new_heap(n)
     acc = np.zeros(codes.NACC + codes.NSTRESS * config.stress_bins, dtype=np.float64)
-    acc[codes.A_TNOW] = t0
+    acc[codes.A_TNOW] = acc[codes.A_TFRAME] = acc[codes.A_FRAME_CHECKED] = t0
     ev = np.zeros((n, codes.EV_COLS), dtype=np.int64)
     ev[:, codes.EV_CPARTNER] = -1
     system = System(dim=dim, P=P, ev=ev, cand_t=np.full(n, np.inf), ncoll=np.zeros(n, dtype=np.int64),

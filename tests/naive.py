@@ -24,7 +24,8 @@ PAIR, WALL = codes.PAIR, codes.WALL
 def project(system, t: float) -> tuple[np.ndarray, np.ndarray]:
     """Every particle's free flight from its local time to t: (r, v), both (N, dim); r not wrapped.
 
-    r = r0 + v0 dt + g dt^2/2 x, v = v0 + g dt x, dt = t - tloc (read straight from the P table).
+    r = r0 + v0 dt + g dt^2/2 x, v = v0 + g dt x, dt = t - tloc (read straight from the P table, then
+    moved from the simulation frame to the lab).
     Rows are in original particle order (row k = particle k of the initial state, the ids of the
     event log), whatever order the engine stores them in (slot s holds particle pid[s]).
     """
@@ -35,8 +36,9 @@ def project(system, t: float) -> tuple[np.ndarray, np.ndarray]:
     dt = t - P[:, codes.TLOC]
     r = P[:, :dim] + P[:, codes.VX:codes.VX + dim] * dt[:, None]
     v = P[:, codes.VX:codes.VX + dim].copy()
-    r[:, 0] += 0.5 * g * dt * dt
-    v[:, 0] += g * dt
+    offset, wraps, u = system.frame_at(t)  # the engine's co-moving frame -> the lab
+    r[:, 0] += 0.5 * g * dt * dt + offset + wraps * system.box[0]
+    v[:, 0] += g * dt + u
     return r, v
 
 

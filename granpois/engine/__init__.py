@@ -2,8 +2,8 @@
 
 Modules by role: `codes` (integer codes and array columns), `roots` (stable event-time roots),
 `calendar` (the priority queue), `cells` (cell lists), `predict` ("when is the next event?"),
-`collide` ("run it": the pair, wall and TC rules), `reorder` (memory locality), `loop` (the event
-loop `advance`). Importing this package compiles nothing; the first call does (or loads the cache).
+`collide` ("run it": the pair, wall and TC rules), `frame` (the co-moving frame), `reorder` (memory
+locality), `loop` (the event loop `advance`). Importing this package compiles nothing; the first call does (or loads the cache).
 
 numba's on-disk cache notices edits to a kernel's own file but not to the files of the kernels it
 calls, so an edited `roots.py` could run inside a stale cached `advance`. The cache therefore lives
@@ -32,6 +32,6 @@ def _cache_dir() -> str:
 _previous = numba.config.CACHE_DIR
 numba.config.CACHE_DIR = _cache_dir()
 try:  # decorate every kernel while the cache directory points at this source version
-    from . import calendar, cells, codes, collide, loop, predict, reorder, roots  # noqa: F401
+    from . import calendar, cells, codes, collide, frame, loop, predict, reorder, roots  # noqa: F401
 finally:
     numba.config.CACHE_DIR = _previous

@@ -36,7 +36,8 @@ P_OVERLAP_TOL = 6  # relative overlap beyond which a collision is an error
 P_COLLAPSE_DT = 7  # collisions of one particle closer than this in time count as "rapid"
 P_COLLAPSE_COUNT = 8  # this many consecutive rapid collisions of one particle = inelastic collapse
 P_SORT_EVERY = 9  # events between renumberings of the particles in cell order (0: never)
-NPARAMS = 10
+P_FRAME_EVERY = 10  # events between checks of the co-moving frame (0: the lab frame, never boosted)
+NPARAMS = 11
 
 # --- acc float64 accumulators (Kahan-compensated where they are long sums) --------------------
 A_TNOW = 0  # current simulation time
@@ -47,7 +48,16 @@ A_ELOSS_WALL_C = 4
 A_WALL_IMPULSE = 5  # 3 components: sum of momentum given to particles by walls
 A_VIRIAL = 8  # 9 components: sum over pair collisions of r_ij (x) dp_i  (row-major a, b)
 A_PATH = 17  # total distance travelled by all particles (sum of straight chords between their events)
-NACC = 18
+# The simulation frame (engine/frame.py) moves along x with velocity A_UFRAME: P holds frame positions
+# and frame velocities, lab x = frame x + A_XFRAME + A_XWRAPS * L + A_UFRAME * (t - A_TFRAME), lab v_x =
+# frame v_x + A_UFRAME. All zero: the lab frame.
+A_UFRAME = 18
+A_XFRAME = 19  # frame offset at time A_TFRAME, kept in [0, L) ...
+A_XWRAPS = 20  # ... with the whole box lengths it has travelled counted here
+A_TFRAME = 21
+A_FRAME_LAG = 22  # estimated stream-wise cell crossings per particle caused by the frame's lag since the last boost
+A_FRAME_CHECKED = 23  # time of the last check
+NACC = 24
 # acc[NACC:] (optional, stress_bins > 0): the collisional stress profile across y, 3 sums per bin
 # (xx, xy, yy) of dp_i,a r_ij,b x the fraction of the segment r_j -> r_i inside the bin (Irving-Kirkwood).
 S_XX, S_XY, S_YY = 0, 1, 2
@@ -62,7 +72,8 @@ C_STALE = 4
 C_TC_ELASTIC = 5  # collisions made elastic by the TC rule
 C_LOG = 6  # entries written to the event log
 C_SORT_AT = 7  # event count at which the particles are next renumbered in cell order
-NCOUNTS = 8
+C_FRAME_AT = 8  # event count at which the co-moving frame is next checked
+NCOUNTS = 9
 
 # --- status codes returned by advance ------------------------------------------------------------
 ST_REACHED = 0  # reached t_stop
@@ -70,6 +81,7 @@ ST_MAX_EVENTS = 1  # processed max_events events
 ST_COLLISION_LIMIT = 2  # reached the pair-collision target
 ST_NO_EVENTS = 3  # nothing left to happen and t_stop = inf
 ST_REORDER = 4  # the particles are due for renumbering (handled by loop.advance, never returned by it)
+ST_FRAME = 5  # the co-moving frame is due for a check (handled by loop.advance, never returned by it)
 ST_OVERLAP = 10
 ST_NONFINITE = 11
 ST_COLLAPSE = 12
@@ -82,6 +94,7 @@ STATUS_NAMES = {
     ST_COLLISION_LIMIT: "collision limit",
     ST_NO_EVENTS: "no events",
     ST_REORDER: "renumbering due",
+    ST_FRAME: "frame check due",
     ST_OVERLAP: "overlap",
     ST_NONFINITE: "non-finite value",
     ST_COLLAPSE: "inelastic collapse",

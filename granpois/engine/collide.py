@@ -7,7 +7,7 @@ import math
 
 from .codes import (A_ELOSS_PAIR, A_PATH, A_ELOSS_WALL, A_VIRIAL, A_WALL_IMPULSE, C_TC_ELASTIC, P_BETA,
                     NACC, NSTRESS, P_BETA_SPAN, P_COLLAPSE_COUNT, P_COLLAPSE_DT, P_EN, P_EW, P_G, P_OVERLAP_TOL, P_TC,
-                    S_XX, S_XY, S_YY, ST_COLLAPSE, ST_NONFINITE, ST_OVERLAP, ST_WALL_PENETRATION, TLAST, TLOC, VX, X)
+                    S_XX, S_XY, S_YY, ST_COLLAPSE, A_UFRAME, ST_NONFINITE, ST_OVERLAP, ST_WALL_PENETRATION, TLAST, TLOC, VX, X)
 from .jit import kernel
 from .predict import state_at
 
@@ -16,11 +16,11 @@ from .predict import state_at
 def move_to(P, i, t, g, acc):
     """Bring particle i's stored state to time t (the delayed update); add the distance to the path sum.
 
-    The path is the chord between events; cell crossings split long parabolic flights, so the sum
-    approaches the arc length (the measured mean free path uses it).
+    The path is the lab-frame chord between events; cell crossings split long parabolic flights, so
+    the sum approaches the arc length (the measured mean free path uses it).
     """
     x, y, z, vx, vy, vz = state_at(P, i, t, g)
-    dx, dy, dz = x - P[i, 0], y - P[i, 1], z - P[i, 2]
+    dx, dy, dz = x - P[i, 0] + acc[A_UFRAME] * (t - P[i, TLOC]), y - P[i, 1], z - P[i, 2]
     acc[A_PATH] += math.sqrt(dx * dx + dy * dy + dz * dz)
     P[i, 0], P[i, 1], P[i, 2], P[i, 3], P[i, 4], P[i, 5], P[i, TLOC] = x, y, z, vx, vy, vz, t
 
@@ -165,14 +165,15 @@ def collide_wall(i, code, t, P, ncoll, rapid, box, walls, dim, params, acc, coun
     ux, uy = P[i, VX], P[i, VX + 1]
     loss = 0.0
     for c in range(dim):
-        u = P[i, VX + c]
+        frame = acc[A_UFRAME] if c == 0 else 0.0  # the rule acts on the velocity relative to the wall: the lab's
+        u = P[i, VX + c] + frame
         r = e_w if c == a else (beta if c == 0 else beta_span)
         new = -r * u
         corner = -1 if c == a or c == 0 else _corner_side(P, i, c, box, walls, tol)
         if corner >= 0:
             r = e_w
             new = e_w * abs(u) if corner == 0 else -e_w * abs(u)  # away from the other wall
-        P[i, VX + c] = new
+        P[i, VX + c] = new - frame
         acc[A_WALL_IMPULSE + c] += new - u
         loss += 0.5 * (1.0 - r * r) * u * u
     _kahan_add(acc, A_ELOSS_WALL, loss)

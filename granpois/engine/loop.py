@@ -5,8 +5,9 @@ changes no state, so where a run is cut into calls (frames, checkpoints, progres
 the trajectory. Returns (status, events processed in this call).
 
 The event loop itself (`run_events`) is a `kernel` (no NRT, see jit.py) and so cannot call the
-allocating renumbering; it stops when one is due and `advance` renumbers and goes on, at the same
-event count as before, so the trajectory is the same.
+allocating renumbering or the calendar rebuild after a boost of the co-moving frame (frame.py); it
+stops when one is due and `advance` does it and goes on, at an event count fixed in advance, so the
+trajectory does not depend on how a run is cut into calls.
 """
 
 import math
@@ -15,10 +16,11 @@ from numba import njit
 
 from .calendar import heap_build, heap_update
 from .cells import cell_insert, cell_remove, flat_cell
-from .codes import (A_TNOW, C_CROSS, C_EVENTS, C_LOG, C_PAIR, C_SORT_AT, C_STALE, C_WALL, CROSS, EV_KIND, EV_PARTNER,
-                    EV_PCOUNT, P_G, P_SORT_EVERY, PAIR, ST_COLLISION_LIMIT, ST_MAX_EVENTS, ST_NO_EVENTS,
-                    ST_NONFINITE, ST_PAST_EVENT, ST_REACHED, ST_REORDER, WALL)
+from .codes import (A_TNOW, C_CROSS, C_EVENTS, C_FRAME_AT, C_LOG, C_PAIR, C_SORT_AT, C_STALE, C_WALL, CROSS, EV_KIND,
+                    EV_PARTNER, EV_PCOUNT, P_FRAME_EVERY, P_G, P_SORT_EVERY, PAIR, ST_COLLISION_LIMIT, ST_FRAME,
+                    ST_MAX_EVENTS, ST_NO_EVENTS, ST_NONFINITE, ST_PAST_EVENT, ST_REACHED, ST_REORDER, WALL)
 from .collide import collide_pair, collide_wall, move_to
+from .frame import check as frame_check
 from .jit import kernel
 from .predict import predict
 from .reorder import reorder
@@ -75,10 +77,15 @@ def advance(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, heap
                                heap_pos, pid, box, ncell, cellw, walls, wrap_cell, wrap_shift, dim, params, acc, counts,
                                info, log, t_stop, max_events - done, max_pairs)
         done += n
-        if status != ST_REORDER:
+        if status == ST_FRAME:
+            if frame_check(P, acc[A_TNOW], params, acc, counts, box, cellw):
+                predict_all(P, ev, cand_t, ncoll, cellc, chead, cnext, box, ncell, cellw, walls, wrap_cell, wrap_shift,
+                            dim, params, heap_key, heap_id, heap_pos, acc[A_TNOW])
+        elif status == ST_REORDER:
+            reorder(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, heap_id, heap_pos, pid, ncell)
+            counts[C_SORT_AT] = counts[C_EVENTS] + int(params[P_SORT_EVERY])
+        else:
             return status, done
-        reorder(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, heap_id, heap_pos, pid, ncell)
-        counts[C_SORT_AT] = counts[C_EVENTS] + int(params[P_SORT_EVERY])
 
 
 @kernel
@@ -88,10 +95,13 @@ def run_events(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, h
     """The event loop of `advance`; also stops with ST_REORDER when the particles are due for renumbering."""
     g = params[P_G]
     sort_every = int(params[P_SORT_EVERY])
+    frame_every = int(params[P_FRAME_EVERY])
     n = 0
     while n < max_events:
         if sort_every > 0 and counts[C_EVENTS] >= counts[C_SORT_AT]:
             return ST_REORDER, n
+        if frame_every > 0 and counts[C_EVENTS] >= counts[C_FRAME_AT]:
+            return ST_FRAME, n
         i = heap_id[0]
         t = heap_key[0]
         if t > t_stop:

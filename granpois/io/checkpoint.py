@@ -13,11 +13,12 @@ import h5py
 import numpy as np
 
 from .. import __version__
+from ..engine import codes
 from ..errors import RunDirError
 from ..state import ARRAYS, System
 
 SCHEMA = "granpois-checkpoint"
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2  # 2: the co-moving frame (acc, counts and params grew; version 1 is upgraded on read)
 NAME = "checkpoint.h5"
 PREV = "checkpoint.prev.h5"
 
@@ -50,11 +51,22 @@ def write(run_dir: Path, system: System, driver: dict) -> Path:
     return final
 
 
+def _upgrade_v1(arrays: dict) -> None:
+    """A version-1 state in the lab frame: room for the frame in acc, counts and params (all zero:
+    the lab frame, never checked), so the run goes on exactly as it would have."""
+    v1_nacc = codes.A_UFRAME
+    arrays["acc"] = np.insert(arrays["acc"], v1_nacc, np.zeros(codes.NACC - v1_nacc))
+    arrays["counts"] = np.append(arrays["counts"], np.zeros(codes.NCOUNTS - len(arrays["counts"]), dtype=np.int64))
+    arrays["params"] = np.append(arrays["params"], np.zeros(codes.NPARAMS - len(arrays["params"])))
+
+
 def _read_one(path: Path) -> tuple[System, dict]:
     with h5py.File(path, "r") as f:
         if f.attrs.get("schema") != SCHEMA:
             raise RunDirError(f"{path}: not a granpois checkpoint")
         arrays = {name: f["state"][name][()] for name in ARRAYS}
+        if int(f.attrs.get("schema_version", 1)) < 2:
+            _upgrade_v1(arrays)
         driver = {key: (value.item() if isinstance(value, np.generic) else value)
                   for key, value in f["driver"].attrs.items()}
         dim = int(f.attrs["dim"])
