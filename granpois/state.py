@@ -218,9 +218,9 @@ def auto_cell_aspect(config: Config) -> float:
     x cells 2-4 times longer were 1.5x faster in the 2D channel (N = 1e4, nu = 0.1) and 2 times
     longer 1.16x faster in the 3D duct (N = 124k); without walls or gravity there is no mean flow.
     In the co-moving frame (the default there) the mean flow crosses no cells and square cells are
-    best again: the thesis plates at t = 143 did 189 k collisions per CPU second with aspect 1 and
-    164 k with aspect 2 (lab frame, aspect 2: 106 k); the developed `make demo` channel (nu = 0.1):
-    731 k and 446 k (lab frame, aspect 3: 411 k; N = 229, short runs).
+    best again: from the thesis plates' checkpoint at t = 143, aspect 1 did 189 k collisions per CPU
+    second and aspect 2 164 k (3e6 events each, one run); the developed `make demo` channel (nu = 0.1,
+    N = 229): 731 k and 446 k.
     """
     if config.cell_aspect:
         return config.cell_aspect
