@@ -737,6 +737,45 @@ def check_thesis_validation_case() -> Check:
                  "halves of the steady window must agree within 3 standard errors").judge()
 
 
+FRAME_CASE = "configs/demo.toml"
+FRAME_RUN = dict(t_end=3000.0, frame_dt=2.0)
+FRAME_FROM = 300.0
+
+
+@check(quick=False)
+def check_comoving_frame_statistics() -> Check:
+    """The co-moving frame against the lab frame over a long driven run: Q, U_0, T_0 the same."""
+    import tempfile
+    from pathlib import Path
+
+    from .analysis import profiles
+    from .config import load
+    from .simulation import Run
+
+    config = load(Path(__file__).resolve().parent.parent / FRAME_CASE).replace(**FRAME_RUN)
+    out, cpu = {}, {}
+    with tempfile.TemporaryDirectory(prefix="granpois-validate-") as tmp:
+        for frame in ("lab", "comoving"):
+            tick = time.process_time()
+            Run.create(config.replace(frame=frame), Path(tmp) / frame).advance(quiet=True)
+            cpu[frame] = time.process_time() - tick
+            r = profiles.compute(Path(tmp) / frame, profiles.BinOptions(t_from=FRAME_FROM))
+            out[frame] = {k: (r.whole[k], r.whole_err[k]) for k in ("Q", "U_0", "T_0")}
+    z = {k: (out["comoving"][k][0] - out["lab"][k][0]) / math.hypot(out["comoving"][k][1], out["lab"][k][1])
+         for k in out["lab"]}
+    worst = max(z, key=lambda k: abs(z[k]))
+    table = "; ".join(f"{k}: {out['lab'][k][0]:.4g} +- {out['lab'][k][1]:.2g} (lab) vs {out['comoving'][k][0]:.4g} "
+                      f"+- {out['comoving'][k][1]:.2g} (comoving)" for k in out["lab"])
+    return Check("comoving_frame_statistics", f"{FRAME_CASE} (2D channel, nu = 0.1, e_n = 0.9, beta_w = -0.5, "
+                 f"N = {config.n_particles}), run twice: frame = lab and frame = comoving",
+                 f"t = 0 .. {FRAME_RUN['t_end']:g}, binned from t = {FRAME_FROM:g}; {table}; CPU {cpu['lab']:.1f} s "
+                 f"(lab) vs {cpu['comoving']:.1f} s (comoving); measured: the largest difference in combined "
+                 f"standard errors ({worst})", z[worst], 1.0, 0.0, 3.0,
+                 "the two frames are the same dynamics (Galilean invariance; tests/test_frame.py checks it event "
+                 "by event over short runs), so over a long run, where round-off has made the trajectories "
+                 "independent, the steady-state profiles must agree within 3 combined standard errors").judge()
+
+
 def run(names: list[str] | None = None, quick_only: bool = False) -> list[Check]:
     results = []
     for name, (fn, quick) in CHECKS.items():

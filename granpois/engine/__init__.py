@@ -3,7 +3,8 @@
 Modules by role: `codes` (integer codes and array columns), `roots` (stable event-time roots),
 `calendar` (the priority queue), `cells` (cell lists), `predict` ("when is the next event?"),
 `collide` ("run it": the pair, wall and TC rules), `frame` (the co-moving frame), `reorder` (memory
-locality), `loop` (the event loop `advance`). Importing this package compiles nothing; the first call does (or loads the cache).
+locality), `loop` (the event loop `advance`). Importing this package compiles nothing; the first
+call does (or loads the cache).
 
 numba's on-disk cache notices edits to a kernel's own file but not to the files of the kernels it
 calls, so an edited `roots.py` could run inside a stale cached `advance`. The cache therefore lives

@@ -5,9 +5,9 @@ Each rule returns a status code (0 = fine); the loop passes errors up to Python.
 
 import math
 
-from .codes import (A_ELOSS_PAIR, A_PATH, A_ELOSS_WALL, A_VIRIAL, A_WALL_IMPULSE, C_TC_ELASTIC, P_BETA,
+from .codes import (A_ELOSS_PAIR, A_PATH, A_ELOSS_WALL, A_UFRAME, A_VIRIAL, A_WALL_IMPULSE, C_TC_ELASTIC, P_BETA,
                     NACC, NSTRESS, P_BETA_SPAN, P_COLLAPSE_COUNT, P_COLLAPSE_DT, P_EN, P_EW, P_G, P_OVERLAP_TOL, P_TC,
-                    S_XX, S_XY, S_YY, ST_COLLAPSE, A_UFRAME, ST_NONFINITE, ST_OVERLAP, ST_WALL_PENETRATION, TLAST, TLOC, VX, X)
+                    S_XX, S_XY, S_YY, ST_COLLAPSE, ST_NONFINITE, ST_OVERLAP, ST_WALL_PENETRATION, TLAST, TLOC, VX, X)
 from .jit import kernel
 from .predict import state_at
 

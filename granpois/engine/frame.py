@@ -1,8 +1,9 @@
 """The co-moving frame: simulate a driven channel in a frame that follows its mean flow.
 
 Gravity drives the gas along x, and in the lab frame most events of a developed flow are cell
-crossings of the mean flow itself (the thesis' 3D plates: 6.7 events per collision at t = 143,
-mean u_x = 92 against a thermal speed of 11), not the collisions the run is for. In a frame moving
+crossings of the mean flow itself (the thesis' 3D plates at t = 143: 4.9 events per collision with
+the best lab-frame cells, mean u_x = 92 against a thermal speed of 11), not the collisions the run is
+for. In a frame moving
 with the mean velocity the cells move with the gas, and those crossings are gone.
 
 Galilean invariance makes this exact: pair collisions depend on relative positions and velocities
