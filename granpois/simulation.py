@@ -192,8 +192,9 @@ class Run:
         reason = "t_end"
         try:
             with Progress(self.dir / "log.txt", s.t, t_end if math.isfinite(t_end) else 0.0, quiet) as progress:
+                frame = "co-moving frame" if s.params[codes.P_FRAME_EVERY] > 0 else "lab frame"
                 progress.log(f"granpois {__version__}: {cfg.geometry} N = {s.n}, t = {s.t:.6g} -> "
-                             f"{t_end:.6g}, config hash {cfg.hash()}", echo=not quiet)
+                             f"{t_end:.6g}, {frame}, config hash {cfg.hash()}", echo=not quiet)
                 while s.t < t_end and s.counts[codes.C_PAIR] < max_pairs:
                     t_frame = drv["next_frame"] * cfg.frame_dt
                     t_ckpt = drv["next_checkpoint"] * cfg.checkpoint_dt
