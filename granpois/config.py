@@ -51,7 +51,7 @@ KEYS: dict[str, tuple[type, object, str]] = {
     "checkpoint_wall_s": (float, 300.0, "wall-clock seconds between checkpoints, > 0"),
     "cell_size": (float, 0.0, "cell side in d, >= 1 (0 = chosen from the density)"),
     "cell_aspect": (float, 0.0, "stream-wise cell side / cell_size, >= 1 (0 = 3 in 2D and 2 in 3D with walls and g > 0, else 1)"),
-    "frame": (str, "auto", "simulation frame: comoving (follows the mean stream-wise flow, re-boosted as it accelerates), lab, or auto (comoving with walls and g > 0)"),
+    "reference_frame": (str, "auto", "the frame the engine simulates in: comoving (follows the mean stream-wise flow, re-boosted as it accelerates), lab, or auto (comoving with walls and g > 0)"),
     "stress_bins": (int, 0, "bins across the channel (y) in which the engine sums the collisional stress, >= 0 (0 = off); needs walls in y"),
 }
 
@@ -82,7 +82,7 @@ class Config:
     checkpoint_wall_s: float
     cell_size: float
     cell_aspect: float
-    frame: str
+    reference_frame: str
     stress_bins: int
 
     # --- derived geometry -------------------------------------------------
@@ -191,7 +191,7 @@ def _check_ranges(c: dict, source: str) -> None:
         need(c[key] > 0.0, key, "must be > 0")
     need(c["cell_size"] == 0.0 or c["cell_size"] >= 1.0, "cell_size", "must be 0 (auto) or >= 1 (d)")
     need(c["cell_aspect"] == 0.0 or c["cell_aspect"] >= 1.0, "cell_aspect", "must be 0 (auto) or >= 1")
-    need(c["frame"] in FRAMES, "frame", f"allowed: {', '.join(FRAMES)}")
+    need(c["reference_frame"] in FRAMES, "reference_frame", f"allowed: {', '.join(FRAMES)}")
     need(c["stress_bins"] >= 0, "stress_bins", "must be >= 0 (0 = off)")
     need(c["stress_bins"] == 0 or c["geometry"] != "periodic", "stress_bins",
          "needs walls in y (geometry channel, plates or duct); use 0 for periodic")

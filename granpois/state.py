@@ -224,7 +224,7 @@ def auto_cell_aspect(config: Config) -> float:
     """
     if config.cell_aspect:
         return config.cell_aspect
-    if driven_channel(config) and config.frame == "lab":
+    if driven_channel(config) and config.reference_frame == "lab":
         return 3.0 if config.dim == 2 else 2.0
     return 1.0
 
@@ -241,7 +241,7 @@ def sort_interval(n: int) -> int:
 
 def frame_interval(config: Config, n: int) -> int:
     """Events between checks of the co-moving frame (0: the lab frame; see engine/frame.py)."""
-    if config.frame == "lab" or (config.frame == "auto" and not driven_channel(config)):
+    if config.reference_frame == "lab" or (config.reference_frame == "auto" and not driven_channel(config)):
         return 0
     return max(n, FRAME_CHECK_MIN_EVENTS)
 

@@ -757,7 +757,7 @@ def check_comoving_frame_statistics() -> Check:
     with tempfile.TemporaryDirectory(prefix="granpois-validate-") as tmp:
         for frame in ("lab", "comoving"):
             tick = time.process_time()
-            Run.create(config.replace(frame=frame), Path(tmp) / frame).advance(quiet=True)
+            Run.create(config.replace(reference_frame=frame), Path(tmp) / frame).advance(quiet=True)
             cpu[frame] = time.process_time() - tick
             r = profiles.compute(Path(tmp) / frame, profiles.BinOptions(t_from=FRAME_FROM))
             out[frame] = {k: (r.whole[k], r.whole_err[k]) for k in ("Q", "U_0", "T_0")}
@@ -767,7 +767,7 @@ def check_comoving_frame_statistics() -> Check:
     table = "; ".join(f"{k}: {out['lab'][k][0]:.4g} +- {out['lab'][k][1]:.2g} (lab) vs {out['comoving'][k][0]:.4g} "
                       f"+- {out['comoving'][k][1]:.2g} (comoving)" for k in out["lab"])
     return Check("comoving_frame_statistics", f"{FRAME_CASE} (2D channel, nu = 0.1, e_n = 0.9, beta_w = -0.5, "
-                 f"N = {config.n_particles}), run twice: frame = lab and frame = comoving",
+                 f"N = {config.n_particles}), run twice: reference_frame = lab and comoving",
                  f"t = 0 .. {FRAME_RUN['t_end']:g}, binned from t = {FRAME_FROM:g}; {table}; CPU {cpu['lab']:.1f} s "
                  f"(lab) vs {cpu['comoving']:.1f} s (comoving); measured: the largest difference in combined "
                  f"standard errors ({worst})", z[worst], 1.0, 0.0, 3.0,

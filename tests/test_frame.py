@@ -34,7 +34,7 @@ TOL = 1e-8
 
 
 def _system(keys: dict, frame: str):
-    s = initial_system(from_dict({**keys, "frame": frame, "t_end": 10.0}), log_capacity=200000)
+    s = initial_system(from_dict({**keys, "reference_frame": frame, "t_end": 10.0}), log_capacity=200000)
     s.P[:, codes.VX] += FLOW
     if frame == "comoving":
         s.params[codes.P_FRAME_EVERY] = CHECK_EVERY
@@ -124,7 +124,7 @@ def test_cutting_a_run_into_calls_changes_nothing():
 
 
 def test_a_version_1_checkpoint_resumes_in_the_lab_frame(tmp_path):
-    cfg = from_dict({**CASES["channel"][0], "frame": "lab", "t_end": 2.0, "frame_dt": 1.0})
+    cfg = from_dict({**CASES["channel"][0], "reference_frame": "lab", "t_end": 2.0, "frame_dt": 1.0})
     run = Run.create(cfg, tmp_path / "r")
     run.advance(t_end=1.0, quiet=True)
     path = tmp_path / "r" / "checkpoint.h5"
