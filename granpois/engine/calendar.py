@@ -7,7 +7,7 @@ Every particle owns exactly one entry (its next event time, inf if none). Interf
 
 import numpy as np
 
-from .jit import kernel
+from .jit import kernel, prefetch
 
 
 @kernel
@@ -36,6 +36,9 @@ def _sift_down(heap_key, heap_id, heap_pos, p):
         child = 2 * p + 1
         if child >= n:
             break
+        if 4 * p + 3 < n:  # the grandchildren: the next level loads while this one is compared
+            prefetch(heap_key, 4 * p + 3)
+            prefetch(heap_id, 4 * p + 3)
         if child + 1 < n and heap_key[child + 1] < heap_key[child]:
             child += 1
         if heap_key[child] >= key:

@@ -10,9 +10,37 @@ does not compile under `kernel` (numba refuses), so the rule enforces itself; al
 
 `inlined` is `kernel` inlined into its caller by numba itself: for the pair scan and the axis events,
 which take many array arguments and run several times per prediction (1.14-1.25x, 3D N = 4000).
+
+`prefetch(a, i)` asks the CPU to start loading row i of array a into the cache and returns at once
+(LLVM's llvm.prefetch; it never faults and changes no result). Beyond the L2 cache an event waits
+on a chain of dependent loads; prefetching what the next event and the calendar will read, while
+this event computes, hides part of that (loop.py, calendar.py).
 """
 
-from numba import njit
+from llvmlite import ir
+from numba import njit, types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
 kernel = njit(cache=True, _nrt=False)
 inlined = njit(cache=True, _nrt=False, inline="always")
+
+
+@intrinsic
+def prefetch(typingctx, array, row):
+    """Hint: load row `row` of `array` (1D: the element) into the cache, for reading, keep it close."""
+
+    def codegen(context, builder, signature, args):
+        aryty, rowty = signature.args
+        ary = context.make_array(aryty)(context, builder, args[0])
+        zero = context.get_constant(types.intp, 0)
+        index = [context.cast(builder, args[1], rowty, types.intp)] + [zero] * (aryty.ndim - 1)
+        address = cgutils.get_item_pointer(context, builder, aryty, ary, index, wraparound=False)
+        i8p, i32 = ir.IntType(8).as_pointer(), ir.IntType(32)
+        fn = cgutils.get_or_insert_function(builder.module, ir.FunctionType(ir.VoidType(), [i8p, i32, i32, i32]),
+                                            "llvm.prefetch.p0")
+        read, locality_high, data = ir.Constant(i32, 0), ir.Constant(i32, 3), ir.Constant(i32, 1)
+        builder.call(fn, [builder.bitcast(address, i8p), read, locality_high, data])
+        return context.get_dummy_value()
+
+    return types.void(array, row), codegen

@@ -21,7 +21,7 @@ from .codes import (A_TNOW, C_CROSS, C_EVENTS, C_FRAME_AT, C_LOG, C_PAIR, C_SORT
                     ST_MAX_EVENTS, ST_NO_EVENTS, ST_NONFINITE, ST_PAST_EVENT, ST_REACHED, ST_REORDER, WALL)
 from .collide import collide_pair, collide_wall, move_to
 from .frame import check as frame_check
-from .jit import kernel
+from .jit import inlined, kernel, prefetch
 from .predict import predict
 from .reorder import reorder
 
@@ -56,6 +56,23 @@ def _cross(i, code, t, P, image, cellc, chead, cnext, cprev, box, ncell, walls, 
             image[i, a] -= 1
     cellc[i, a] = min(max(c, 0), ncell[a] - 1)
     cell_insert(i, flat_cell(cellc[i, 0], cellc[i, 1], cellc[i, 2], ncell), chead, cnext, cprev)
+
+
+@inlined
+def _prefetch_next(P, ev, cand_t, cellc, cnext, cprev, heap_id, heap_pos):
+    """Start loading what the next event will read of its particle: after this event the calendar's
+    top is most often one of the root's two children. Beyond the caches: 1.16-1.21x at N = 1e6,
+    1.06-1.13x at N = 125000 (3D, nu = 0.15, with the calendar and partner prefetches); N = 4000: 1.0x."""
+    if heap_id.shape[0] > 2:
+        for c in (1, 2):
+            k = heap_id[c]
+            prefetch(P, k)
+            prefetch(ev, k)
+            prefetch(cellc, k)
+            prefetch(cand_t, k)
+            prefetch(cnext, k)
+            prefetch(cprev, k)
+            prefetch(heap_pos, k)
 
 
 @kernel
@@ -104,6 +121,7 @@ def run_events(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, h
             return ST_FRAME, n
         i = heap_id[0]
         t = heap_key[0]
+        _prefetch_next(P, ev, cand_t, cellc, cnext, cprev, heap_id, heap_pos)
         if t > t_stop:
             acc[A_TNOW] = t_stop
             return ST_REACHED, n
@@ -117,6 +135,8 @@ def run_events(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, h
         counts[C_EVENTS] += 1
         kind = ev[i, EV_KIND]
         j = ev[i, EV_PARTNER]
+        if kind == PAIR:  # the partner's calendar entry is updated after the collision: start loading it
+            prefetch(heap_key, heap_pos[j])
         collided = False
         layer = -1
         if kind == PAIR:
