@@ -50,7 +50,7 @@ KEYS: dict[str, tuple[type, object, str]] = {
     "checkpoint_dt": (float, 50.0, "simulation time between checkpoints, > 0"),
     "checkpoint_wall_s": (float, 300.0, "wall-clock seconds between checkpoints, > 0"),
     "cell_size": (float, 0.0, "cell side in d, >= 1 (0 = chosen from the density)"),
-    "cell_aspect": (float, 0.0, "stream-wise cell side / cell_size, >= 1 (0 = 3 in 2D and 2 in 3D with walls and g > 0, else 1)"),
+    "cell_aspect": (float, 0.0, "stream-wise cell side / cell_size, >= 1 (0 = 3 in 2D and 2 in 3D with walls, g > 0 and reference_frame = lab, else 1)"),
     "reference_frame": (str, "auto", "the frame the engine simulates in: comoving (follows the mean stream-wise flow, re-boosted as it accelerates), lab, or auto (comoving with walls and g > 0)"),
     "stress_bins": (int, 0, "bins across the channel (y) in which the engine sums the collisional stress, >= 0 (0 = off); needs walls in y"),
 }

@@ -109,7 +109,8 @@ def advance(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, heap
 def run_events(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, heap_key, heap_id, heap_pos, pid,
                box, ncell, cellw, walls, wrap_cell, wrap_shift, dim, params, acc, counts, info, log, t_stop, max_events,
                max_pairs):
-    """The event loop of `advance`; also stops with ST_REORDER when the particles are due for renumbering."""
+    """The event loop of `advance`; also stops with ST_REORDER when the particles are due for renumbering
+    and with ST_FRAME when the co-moving frame is due for a check."""
     g = params[P_G]
     sort_every = int(params[P_SORT_EVERY])
     frame_every = int(params[P_FRAME_EVERY])
