@@ -4,8 +4,8 @@ The cases start with a strong mean flow (u_x = 15 on top of the thermal velociti
 check the frame every 200 events, so the frame is boosted many times in a short run; the same
 system run in the lab frame is the reference. Both follow the same sequence of pair and wall
 collisions; they differ by round-off only (lab and frame coordinates round differently), which
-the dynamics amplifies by a factor of ~10 per collision per particle: after ~2 collisions per
-particle the two agree to ~1e-12, and the tolerance is 1e-8.
+the dynamics amplifies with every collision: after 2.4-3.3 collisions per particle the two agree
+to 1e-14..5e-13 in position and 3e-13..6e-12 in velocity (measured), and the tolerance is 1e-8.
 """
 
 import math
