@@ -25,9 +25,10 @@ so the trajectory does not depend on how a run is cut into calls.
 import math
 
 from .codes import (A_FRAME_CHECKED, A_FRAME_LAG, A_TFRAME, A_UFRAME, A_XFRAME, A_XWRAPS, C_EVENTS, C_FRAME_AT, P_G,
-                    P_FRAME_EVERY, TLOC, VX)
+                    P_FRAME_EVERY, VX)
 from .collide import move_to
 from .jit import kernel
+from .predict import state_at
 
 FIXED_SCALE = 2.0 ** 24
 FIXED_MAX = 1e5  # |v| clipped in the mean only (any frame velocity is exact): sums stay in int64 for N < 5e6
@@ -44,7 +45,7 @@ def mean_vx(P, t, g):
     """
     s = 0
     for i in range(P.shape[0]):
-        v = P[i, VX] + g * (t - P[i, TLOC])
+        v = state_at(P, i, t, g)[3]
         s += int(round(min(max(v, -FIXED_MAX), FIXED_MAX) * FIXED_SCALE))
     return s / FIXED_SCALE / P.shape[0]
 
