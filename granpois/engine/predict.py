@@ -128,7 +128,7 @@ def _scan_interior(i, t, x, y, z, vx, vy, vz, P, corner, chead, cnext, n0, n1, l
     return best, partner
 
 
-@kernel
+@inlined
 def predict(i, t, P, ev, cand_t, ncoll, cellc, chead, cnext, box, ncell, cellw, walls, wrap_cell, wrap_shift, dim,
             g, layer):
     """Find particle i's next event at or after time t, store it in ev[i], return its time.
@@ -137,6 +137,10 @@ def predict(i, t, P, ev, cand_t, ncoll, cellc, chead, cnext, box, ncell, cellw, 
     that after a cell crossing (layer >= 0) only the cells it brought in are scanned: i's trajectory
     has not changed, and the candidate still holds unless its partner collided since, in which case
     the whole neighbourhood is scanned again. layer = -1: full scan (after a collision or a stale event).
+
+    Inlined into its callers: as a call it received ~100 words of array fields on the stack every
+    time. Back to back: 1.04-1.08x in cache (3D N = 4000, 2D channel N = 1e4), 1.08-1.29x at
+    N = 125000 (3D, nu = 0.15 / 0.40), 1.06-1.08x on the thesis plates; the cold compile grows 8 -> 13 s.
     """
     x, y, z, vx, vy, vz = state_at(P, i, t, g)
     best, kind, partner = INF, NONE, -1
