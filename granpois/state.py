@@ -2,7 +2,7 @@
 
 `System` is a plain container of numpy arrays (no jitclass): everything `advance` reads, so that a
 checkpoint of these arrays resumes bit for bit. Shapes: P (N, 8) particle table (see engine.codes),
-ev (N, 5) event rows and cand_t (N,) pair-candidate times, image (N, 3) periodic image counts, cellc (N, 3) cell coordinates; geometry
+ev (N, 7) event rows and cand_t (N, 2) the times of the two pair candidates, image (N, 3) periodic image counts, cellc (N, 3) cell coordinates; geometry
 arrays box, ncell, cellw, walls have 3 entries (the z entry unused in 2D).
 """
 
@@ -306,8 +306,8 @@ def from_particles(config: Config, positions: np.ndarray, velocities: np.ndarray
     acc = np.zeros(codes.NACC + codes.NSTRESS * config.stress_bins, dtype=np.float64)
     acc[codes.A_TNOW] = acc[codes.A_TFRAME] = acc[codes.A_FRAME_CHECKED] = t0
     ev = np.zeros((n, codes.EV_COLS), dtype=np.int64)
-    ev[:, codes.EV_CPARTNER] = -1
-    system = System(dim=dim, P=P, ev=ev, cand_t=np.full(n, np.inf), ncoll=np.zeros(n, dtype=np.int64),
+    ev[:, codes.EV_CPARTNER] = ev[:, codes.EV_C2PARTNER] = -1
+    system = System(dim=dim, P=P, ev=ev, cand_t=np.full((n, 2), np.inf), ncoll=np.zeros(n, dtype=np.int64),
                     rapid=np.zeros(n, dtype=np.int64), image=np.zeros((n, 3), dtype=np.int64), cellc=cellc,
                     chead=chead, cnext=cnext, cprev=cprev, heap_key=heap_key, heap_id=heap_id,
                     heap_pos=heap_pos, pid=np.arange(n, dtype=np.int64), box=box, ncell=ncell, cellw=cellw, walls=walls,

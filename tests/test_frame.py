@@ -129,14 +129,18 @@ def test_a_version_1_checkpoint_resumes_in_the_lab_frame(tmp_path):
     run.advance(t_end=1.0, quiet=True)
     path = tmp_path / "r" / "checkpoint.h5"
     expected = {name: array.copy() for name, array in run.system.arrays().items()}
-    with h5py.File(path, "r+") as f:  # rewrite it as version 1 wrote it: no room for the frame
+    with h5py.File(path, "r+") as f:  # rewrite it as version 1 wrote it: no room for the frame, one candidate
         f.attrs["schema_version"] = 1
         state = f["state"]
         for name, keep in (("acc", np.r_[0:codes.A_UFRAME, codes.NACC:len(expected["acc"])]),
-                           ("counts", slice(0, codes.C_FRAME_AT)), ("params", slice(0, codes.P_FRAME_EVERY))):
+                           ("counts", slice(0, codes.C_FRAME_AT)), ("params", slice(0, codes.P_FRAME_EVERY)),
+                           ("ev", np.s_[:, :codes.EV_C2PARTNER]), ("cand_t", np.s_[:, 0])):
             data = state[name][()][keep]
             del state[name]
             state.create_dataset(name, data=data)
+    # the runner-up candidates are not known to version 1 (or 2): -inf, no partner
+    expected["cand_t"][:, 1] = -np.inf
+    expected["ev"][:, codes.EV_C2PARTNER], expected["ev"][:, codes.EV_C2PCOUNT] = -1, 0
     loaded = Run.open(tmp_path / "r").system
     for name, array in expected.items():
         np.testing.assert_array_equal(getattr(loaded, name), array, err_msg=name)

@@ -14,8 +14,11 @@ EV_KIND = 0
 EV_PARTNER = 1
 EV_PCOUNT = 2  # partner's collision counter when the event was predicted
 EV_CPARTNER = 3  # partner of the earliest pair collision found by the last scans (-1: none) ...
-EV_CPCOUNT = 4  # ... and its collision counter then; the candidate's time is cand_t[i]
-EV_COLS = 5
+EV_CPCOUNT = 4  # ... and its collision counter then; the candidate's time is cand_t[i, 0]
+EV_C2PARTNER = 5  # the runner-up of those scans (-1: not known) ...
+EV_C2PCOUNT = 6  # ... and its partner's collision counter then; its time is cand_t[i, 1]
+EV_COLS = 7
+STALE = -2  # `layer` of a prediction after a stale event (predict.predict): the runner-up may answer it
 
 # --- columns of the particle table P (N, 8) float64: one 64-byte row per particle ---------------
 # Hot fields of a particle share a cache line: position, velocity, local time, last-collision time.

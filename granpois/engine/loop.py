@@ -18,7 +18,7 @@ from .calendar import heap_build, heap_update
 from .cells import cell_insert, cell_remove, flat_cell
 from .codes import (A_TNOW, C_CROSS, C_EVENTS, C_FRAME_AT, C_LOG, C_PAIR, C_SORT_AT, C_STALE, C_WALL, CROSS, EV_KIND,
                     EV_PARTNER, EV_PCOUNT, P_FRAME_EVERY, P_G, P_SORT_EVERY, PAIR, ST_COLLISION_LIMIT, ST_FRAME,
-                    ST_MAX_EVENTS, ST_NO_EVENTS, ST_NONFINITE, ST_PAST_EVENT, ST_REACHED, ST_REORDER, WALL)
+                    ST_MAX_EVENTS, ST_NO_EVENTS, ST_NONFINITE, ST_PAST_EVENT, ST_REACHED, ST_REORDER, STALE, WALL)
 from .collide import collide_pair, collide_wall, move_to
 from .frame import check as frame_check
 from .jit import inlined, kernel, prefetch
@@ -136,13 +136,14 @@ def run_events(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, h
         counts[C_EVENTS] += 1
         kind = ev[i, EV_KIND]
         j = ev[i, EV_PARTNER]
+        layer = -1
         if kind == PAIR:  # the partner's calendar entry is updated after the collision: start loading it
             prefetch(heap_key, heap_pos[j])
         collided = False
-        layer = -1
         if kind == PAIR:
             if ncoll[j] != ev[i, EV_PCOUNT]:
                 counts[C_STALE] += 1  # the partner collided since: just predict again
+                layer = STALE
             else:
                 status = collide_pair(i, j, t, P, ncoll, rapid, box, walls, dim, params, acc, counts, info)
                 if status > 0:

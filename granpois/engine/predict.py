@@ -7,7 +7,8 @@ Only the particle's own event row `ev[i]` is written; the caller updates the cal
 
 import math
 
-from .codes import CROSS, EV_CPARTNER, EV_CPCOUNT, EV_KIND, EV_PARTNER, EV_PCOUNT, NONE, PAIR, TLOC, VX, VY, VZ, WALL, X, Y, Z
+from .codes import (CROSS, EV_C2PARTNER, EV_C2PCOUNT, EV_CPARTNER, EV_CPCOUNT, EV_KIND, EV_PARTNER, EV_PCOUNT, NONE,
+                    PAIR, STALE, TLOC, VX, VY, VZ, WALL, X, Y, Z)
 from .jit import inlined, kernel
 from .roots import linear_crossing, pair_time, parabolic_crossing, wall_time
 
@@ -57,8 +58,17 @@ def _wrap(c, n, edge, walled):
 
 
 @inlined
+def _top_two(best, partner, tk, k):
+    """(best, partner, second, partner2) once a candidate at tk (known to beat the second) is in."""
+    if tk < best:
+        return tk, k, best, partner
+    return best, partner, tk, k
+
+
+@inlined
 def _scan(i, t, x, y, z, vx, vy, vz, P, cellc, chead, cnext, ncell, wrap_cell, wrap_shift, dim, g, layer):
-    """Earliest pair collision of i with the particles of its neighbour cells: (time, partner).
+    """The two earliest pair collisions of i with the particles of its neighbour cells:
+    (time, partner, second time, second partner).
 
     layer = -1 scans the whole 3^dim block; layer = 2*axis + dir scans only the far layer of the block
     that a crossing along `axis` (dir 1: up, 0: down) brought into the neighbourhood. Neighbour
@@ -82,7 +92,7 @@ def _scan(i, t, x, y, z, vx, vy, vz, P, cellc, chead, cnext, ncell, wrap_cell, w
     if 0 < c0 < n0 - 1 and 0 < c1 < n1 - 1 and (dim == 2 or 0 < c2 < ncell[2] - 1):
         return _scan_interior(i, t, x, y, z, vx, vy, vz, P, c0 - 1 + n0 * (c1 - 1 + n1 * (c2 - 1)), chead, cnext,
                               n0, n1, lo0, hi0, lo1, hi1, lo2, hi2, g)
-    best, partner = INF, -1
+    best, partner, second, partner2 = INF, -1, INF, -1
     for oz in range(lo2, hi2 + 1):
         cz = wrap_cell[2, c2 + oz]
         if cz < 0:
@@ -100,11 +110,11 @@ def _scan(i, t, x, y, z, vx, vy, vz, P, cellc, chead, cnext, ncell, wrap_cell, w
                 while k >= 0:
                     if k != i:
                         xk, yk, zk, vxk, vyk, vzk = state_at(P, k, t, g)
-                        tau = pair_time(x - xk - sx, y - yk - sy, z - zk - sz, vx - vxk, vy - vyk, vz - vzk)
-                        if t + tau < best:
-                            best, partner = t + tau, k
+                        tk = t + pair_time(x - xk - sx, y - yk - sy, z - zk - sz, vx - vxk, vy - vyk, vz - vzk)
+                        if tk < second:
+                            best, partner, second, partner2 = _top_two(best, partner, tk, k)
                     k = cnext[k]
-    return best, partner
+    return best, partner, second, partner2
 
 
 @inlined
@@ -112,7 +122,7 @@ def _scan_interior(i, t, x, y, z, vx, vy, vz, P, corner, chead, cnext, n0, n1, l
     """`_scan` for a cell away from the box's faces: the neighbour cells by plain index arithmetic
     from the block's lowest cell `corner`, no image shifts. One dependent load less per cell than
     the tables: the scan alone 1.1x faster at N = 4000 and 1.25x at N = 125000 (3D, nu = 0.15)."""
-    best, partner = INF, -1
+    best, partner, second, partner2 = INF, -1, INF, -1
     for oz in range(lo2, hi2 + 1):
         for oy in range(lo1, hi1 + 1):
             row = corner + n0 * (oy + n1 * oz)
@@ -121,11 +131,38 @@ def _scan_interior(i, t, x, y, z, vx, vy, vz, P, corner, chead, cnext, n0, n1, l
                 while k >= 0:
                     if k != i:
                         xk, yk, zk, vxk, vyk, vzk = state_at(P, k, t, g)
-                        tau = pair_time(x - xk, y - yk, z - zk, vx - vxk, vy - vyk, vz - vzk)
-                        if t + tau < best:
-                            best, partner = t + tau, k
+                        tk = t + pair_time(x - xk, y - yk, z - zk, vx - vxk, vy - vyk, vz - vzk)
+                        if tk < second:
+                            best, partner, second, partner2 = _top_two(best, partner, tk, k)
                     k = cnext[k]
-    return best, partner
+    return best, partner, second, partner2
+
+
+@inlined
+def _set_candidate(i, rank, tk, k, ev, cand_t, ncoll):
+    """i's best (rank 0) or runner-up (rank 1) pair candidate: time, partner and its collision count."""
+    cand_t[i, rank] = tk
+    ev[i, EV_CPARTNER + 2 * rank] = k
+    ev[i, EV_CPCOUNT + 2 * rank] = ncoll[k] if k >= 0 else 0
+
+
+@inlined
+def _merge_layer(i, tp, kp, tq, kq, ev, cand_t, ncoll):
+    """Merge the two earliest collisions in a crossing's new layer into i's two candidates.
+
+    The best candidate is valid (checked by the caller). The runner-up may not be (its partner may
+    have collided since), and that is checked only when it is used: an invalid runner-up is kept only
+    if it is earlier than the layer's best, and then it is found invalid and a scan follows; if the
+    layer's best is earlier, it is the true runner-up, since every other old candidate was later.
+    """
+    if tp < cand_t[i, 0]:
+        if cand_t[i, 0] < tq:  # the old best becomes the runner-up
+            cand_t[i, 1], ev[i, EV_C2PARTNER], ev[i, EV_C2PCOUNT] = cand_t[i, 0], ev[i, EV_CPARTNER], ev[i, EV_CPCOUNT]
+        else:
+            _set_candidate(i, 1, tq, kq, ev, cand_t, ncoll)
+        _set_candidate(i, 0, tp, kp, ev, cand_t, ncoll)
+    elif tp < cand_t[i, 1]:
+        _set_candidate(i, 1, tp, kp, ev, cand_t, ncoll)
 
 
 @inlined
@@ -133,10 +170,14 @@ def predict(i, t, P, ev, cand_t, ncoll, cellc, chead, cnext, box, ncell, cellw, 
             g, layer):
     """Find particle i's next event at or after time t, store it in ev[i], return its time.
 
-    The earliest pair collision found is kept as i's candidate (cand_t[i], ev[i, EV_CPARTNER]) so
+    The earliest pair collision found is kept as i's candidate (cand_t[i, 0], ev[i, EV_CPARTNER]) so
     that after a cell crossing (layer >= 0) only the cells it brought in are scanned: i's trajectory
     has not changed, and the candidate still holds unless its partner collided since, in which case
-    the whole neighbourhood is scanned again. layer = -1: full scan (after a collision or a stale event).
+    the whole neighbourhood is scanned again. layer = -1: full scan (after a collision).
+
+    The runner-up is kept too (cand_t[i, 1], ev[i, EV_C2PARTNER]; time -inf: not known). After a stale
+    event (layer = STALE: the candidate's partner collided first) it is i's next pair collision if
+    its own partner has not collided since; only otherwise is the neighbourhood scanned again.
 
     Inlined into its callers: as a call it received ~100 words of array fields on the stack every
     time. Back to back: 1.04-1.08x in cache (3D N = 4000, 2D channel N = 1e4), 1.08-1.29x at
@@ -152,20 +193,23 @@ def predict(i, t, P, ev, cand_t, ncoll, cellc, chead, cnext, box, ncell, cellw, 
             best, kind, partner = tau, k, code
     best += t
     cp = ev[i, EV_CPARTNER]
-    if layer >= 0 and (cp < 0 or ncoll[cp] == ev[i, EV_CPCOUNT]):
-        tp, kp = _scan(i, t, x, y, z, vx, vy, vz, P, cellc, chead, cnext, ncell, wrap_cell, wrap_shift, dim, g,
-                       layer)
-        if tp < cand_t[i]:
-            cand_t[i] = tp
-            ev[i, EV_CPARTNER] = kp
-            ev[i, EV_CPCOUNT] = ncoll[kp]
+    c2 = ev[i, EV_C2PARTNER]
+    if layer == STALE and c2 >= 0 and ncoll[c2] == ev[i, EV_C2PCOUNT]:
+        # the candidate's partner has collided since, but the runner-up still holds: it is the
+        # earliest of the others (any that moved since predicted with i themselves)
+        cand_t[i, 0], ev[i, EV_CPARTNER], ev[i, EV_CPCOUNT] = cand_t[i, 1], c2, ev[i, EV_C2PCOUNT]
+        cand_t[i, 1], ev[i, EV_C2PARTNER] = -INF, -1  # not known (-inf: no layer can claim it); a scan follows
+    elif layer >= 0 and (cp < 0 or ncoll[cp] == ev[i, EV_CPCOUNT]):
+        tp, kp, tq, kq = _scan(i, t, x, y, z, vx, vy, vz, P, cellc, chead, cnext, ncell, wrap_cell, wrap_shift, dim,
+                               g, layer)
+        _merge_layer(i, tp, kp, tq, kq, ev, cand_t, ncoll)
     else:
-        tp, kp = _scan(i, t, x, y, z, vx, vy, vz, P, cellc, chead, cnext, ncell, wrap_cell, wrap_shift, dim, g, -1)
-        cand_t[i] = tp
-        ev[i, EV_CPARTNER] = kp
-        ev[i, EV_CPCOUNT] = ncoll[kp] if kp >= 0 else 0
-    if cand_t[i] < best:
-        best, kind, partner = cand_t[i], PAIR, ev[i, EV_CPARTNER]
+        tp, kp, tq, kq = _scan(i, t, x, y, z, vx, vy, vz, P, cellc, chead, cnext, ncell, wrap_cell, wrap_shift, dim,
+                               g, -1)
+        _set_candidate(i, 0, tp, kp, ev, cand_t, ncoll)
+        _set_candidate(i, 1, tq, kq, ev, cand_t, ncoll)
+    if cand_t[i, 0] < best:
+        best, kind, partner = cand_t[i, 0], PAIR, ev[i, EV_CPARTNER]
     ev[i, EV_KIND] = kind
     ev[i, EV_PARTNER] = partner
     ev[i, EV_PCOUNT] = ncoll[partner] if kind == PAIR else 0

@@ -10,7 +10,7 @@ import numpy as np
 from numba import njit
 
 from .cells import cell_insert, flat_cell
-from .codes import EV_CPARTNER, EV_KIND, EV_PARTNER, PAIR
+from .codes import EV_C2PARTNER, EV_CPARTNER, EV_KIND, EV_PARTNER, PAIR
 
 
 @njit(cache=True)
@@ -59,8 +59,9 @@ def reorder(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, heap
     for i in range(n):
         if ev[i, EV_KIND] == PAIR:
             ev[i, EV_PARTNER] = inv[ev[i, EV_PARTNER]]
-        if ev[i, EV_CPARTNER] >= 0:
-            ev[i, EV_CPARTNER] = inv[ev[i, EV_CPARTNER]]
+        for col in (EV_CPARTNER, EV_C2PARTNER):
+            if ev[i, col] >= 0:
+                ev[i, col] = inv[ev[i, col]]
     for p in range(n):
         heap_id[p] = inv[heap_id[p]]
     # Rebuild the cell lists in ascending slot order (insert at the head, so go backwards).

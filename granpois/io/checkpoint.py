@@ -18,7 +18,7 @@ from ..errors import RunDirError
 from ..state import ARRAYS, System
 
 SCHEMA = "granpois-checkpoint"
-SCHEMA_VERSION = 2  # 2: the co-moving frame (acc, counts and params grew; version 1 is upgraded on read)
+SCHEMA_VERSION = 3  # 2: the co-moving frame (acc, counts, params grew); 3: pair runner-ups. Older ones are upgraded on read
 NAME = "checkpoint.h5"
 PREV = "checkpoint.prev.h5"
 
@@ -60,13 +60,24 @@ def _upgrade_v1(arrays: dict) -> None:
     arrays["params"] = np.append(arrays["params"], np.zeros(codes.NPARAMS - len(arrays["params"])))
 
 
+def _upgrade_v2(arrays: dict) -> None:
+    """A version-2 state kept one pair candidate per particle: its runner-up is not known (-inf),
+    so its next stale event scans, as version 2 did."""
+    n = len(arrays["cand_t"])
+    arrays["cand_t"] = np.stack([arrays["cand_t"], np.full(n, -np.inf)], axis=1)
+    arrays["ev"] = np.hstack([arrays["ev"], np.tile(np.array([-1, 0], dtype=np.int64), (n, 1))])
+
+
 def _read_one(path: Path) -> tuple[System, dict]:
     with h5py.File(path, "r") as f:
         if f.attrs.get("schema") != SCHEMA:
             raise RunDirError(f"{path}: not a granpois checkpoint")
         arrays = {name: f["state"][name][()] for name in ARRAYS}
-        if int(f.attrs.get("schema_version", 1)) < 2:
+        version = int(f.attrs.get("schema_version", 1))
+        if version < 2:
             _upgrade_v1(arrays)
+        if version < 3:
+            _upgrade_v2(arrays)
         driver = {key: (value.item() if isinstance(value, np.generic) else value)
                   for key, value in f["driver"].attrs.items()}
         dim = int(f.attrs["dim"])
