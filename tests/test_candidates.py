@@ -68,8 +68,10 @@ def system():
 
 
 def particle_with_two_candidates(s):
-    ok = np.flatnonzero((s.ev[:, codes.EV_CPARTNER] >= 0) & (s.ev[:, codes.EV_C2PARTNER] >= 0)
-                        & np.isfinite(s.cand_t[:, 1]))
+    """A particle whose two candidates still hold (their partners have not collided since)."""
+    cp, c2 = s.ev[:, codes.EV_CPARTNER], s.ev[:, codes.EV_C2PARTNER]
+    ok = np.flatnonzero((cp >= 0) & (c2 >= 0) & np.isfinite(s.cand_t[:, 1])
+                        & (s.ncoll[cp] == s.ev[:, codes.EV_CPCOUNT]) & (s.ncoll[c2] == s.ev[:, codes.EV_C2PCOUNT]))
     assert len(ok) > 0
     return int(ok[0])
 
