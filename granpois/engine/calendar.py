@@ -39,8 +39,10 @@ def _sift_down(heap_key, heap_id, heap_pos, p):
         if 4 * p + 3 < n:  # the grandchildren: the next level loads while this one is compared
             prefetch(heap_key, 4 * p + 3)
             prefetch(heap_id, 4 * p + 3)
-        if child + 1 < n and heap_key[child + 1] < heap_key[child]:
-            child += 1
+        # the smaller child without a branch: which one it is is a coin toss, and a mispredicted
+        # branch at every level cost more than the compare (the heap's last entry has no sibling)
+        right = child + 1 if child + 1 < n else child
+        child += heap_key[right] < heap_key[child]
         if heap_key[child] >= key:
             break
         heap_key[p] = heap_key[child]
