@@ -314,7 +314,7 @@ def from_particles(config: Config, positions: np.ndarray, velocities: np.ndarray
                     wrap_cell=wrap_cell, wrap_shift=wrap_shift,
                     params=make_params(config, n), acc=acc, counts=np.zeros(codes.NCOUNTS, dtype=np.int64),
                     info=np.full(4, -1, dtype=np.int64), log=np.zeros((log_capacity, 4), dtype=np.float64))
-    build_cells(P, cellc, chead, cnext, cprev, ncell, cellw, dim)
+    build_cells(system.P, cellc, chead, cnext, cprev, ncell, cellw, dim)
     predict_all(*system.predict_args(), t0)
     return system
 
