@@ -47,16 +47,6 @@ def _axis_event(i, a, r, v, cellc, box, ncell, cellw, walls, g):
     return tc, CROSS, 2 * a + up
 
 
-@kernel
-def _wrap(c, n, edge, walled):
-    """Neighbour cell index along one axis and the image shift of its particles; -1 if beyond a wall."""
-    if c < 0:
-        return (-1, 0.0) if walled else (c + n, -edge)
-    if c >= n:
-        return (-1, 0.0) if walled else (c - n, edge)
-    return c, 0.0
-
-
 @inlined
 def _top_two(best, partner, tk, k):
     """(best, partner, second, partner2) once a candidate at tk (known to beat the second) is in."""
