@@ -137,14 +137,13 @@ def run_events(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, h
         kind = ev[i, EV_KIND]
         j = ev[i, EV_PARTNER]
         layer = -1
-        if kind == PAIR:  # the partner's calendar entry is updated after the collision: start loading it
-            prefetch(heap_key, heap_pos[j])
         collided = False
         if kind == PAIR:
             if ncoll[j] != ev[i, EV_PCOUNT]:
                 counts[C_STALE] += 1  # the partner collided since: just predict again
                 layer = STALE
             else:
+                prefetch(heap_key, heap_pos[j])  # the partner's calendar entry is updated after the collision
                 status = collide_pair(i, j, t, P, ncoll, rapid, box, walls, dim, params, acc, counts, info)
                 if status > 0:
                     return status, n
