@@ -96,6 +96,14 @@ def test_touching_pair():
     assert pt((1.0, 0.0, 0.0), (1.0, 0.0, 0.0)) == INF  # receding: never
 
 
+def test_touching_pair_approaching_slower_than_round_off_still_collides_now():
+    # In an inelastic collapse relative speeds fall towards 1e-160 and below; b^2 then underflows to
+    # 0, so the discriminant is 0 too, and only the test on the distance says "collide now".
+    assert pt((1.0, 0.0, 0.0), (-1e-170, 0.0, 0.0)) == 0.0
+    assert pt((1.0 - 1e-12, 0.0, 0.0), (-1e-170, 0.0, 0.0)) == 0.0
+    assert pt((1.0 + 1e-12, 0.0, 0.0), (-1e-170, 0.0, 0.0)) == INF  # apart: b^2 - v^2 f0 < 0, a miss
+
+
 def test_overlapping_pair_collides_now_only_when_approaching():
     r = 1.0 - 1e-12
     assert pt((r, 0.0, 0.0), (-1.0, 0.0, 0.0)) == 0.0

@@ -8,6 +8,10 @@ paths, and in this engine they cost ~40 % of a prediction (measured: a full 27-c
 does not compile under `kernel` (numba refuses), so the rule enforces itself; allocating helpers
 (renumbering, calendar build) keep plain `njit(cache=True)`.
 
+Division follows IEEE 754 (numba's "numpy" error model): x / 0 is inf or nan, not a raised
+ZeroDivisionError. Kernels report errors by status code, never by exception, and the branchless
+roots (roots.pair_time) compute quotients they then discard.
+
 `inlined` is `kernel` inlined into its caller by numba itself: for the pair scan and the axis events,
 which take many array arguments and run several times per prediction (1.14-1.25x, 3D N = 4000).
 
@@ -22,8 +26,8 @@ from numba import njit, types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
-kernel = njit(cache=True, _nrt=False)
-inlined = njit(cache=True, _nrt=False, inline="always")
+kernel = njit(cache=True, _nrt=False, error_model="numpy")
+inlined = njit(cache=True, _nrt=False, error_model="numpy", inline="always")
 
 
 @intrinsic
@@ -44,3 +48,24 @@ def prefetch(typingctx, array, row):
         return context.get_dummy_value()
 
     return types.void(array, row), codegen
+
+
+@intrinsic
+def stack_ints(typingctx, size):
+    """A 1D int64 array of `size` (a literal) elements on the stack of the function it is inlined
+    into: scratch space for a kernel, which may not allocate. Its contents start undefined; it lives
+    as long as that function's frame (the space is reserved in its entry block)."""
+    if not isinstance(size, types.IntegerLiteral):
+        return None
+    n = size.literal_value
+    arrayty = types.Array(types.int64, 1, "C")
+
+    def codegen(context, builder, signature, args):
+        data = cgutils.alloca_once(builder, ir.IntType(64), size=n)
+        ary = context.make_array(arrayty)(context, builder)
+        intp = lambda v: context.get_constant(types.intp, v)  # noqa: E731
+        context.populate_array(ary, data=data, shape=cgutils.pack_array(builder, [intp(n)]),
+                               strides=cgutils.pack_array(builder, [intp(8)]), itemsize=intp(8), meminfo=None)
+        return ary._getvalue()
+
+    return arrayty(size), codegen

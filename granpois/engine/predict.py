@@ -9,10 +9,12 @@ import math
 
 from .codes import (CROSS, EV_C2PARTNER, EV_C2PCOUNT, EV_CPARTNER, EV_CPCOUNT, EV_KIND, EV_PARTNER, EV_PCOUNT, NONE,
                     PAIR, STALE, TLOC, VX, VY, VZ, WALL, X, Y, Z)
-from .jit import inlined, kernel
+from .jit import inlined, kernel, prefetch, stack_ints
 from .roots import linear_crossing, pair_time, parabolic_crossing, wall_time
 
 INF = math.inf
+SCAN_BATCH = 64  # neighbours collected before their pair times are computed (stack space: 8 bytes each)
+GATHER_MIN_N = 16384  # from here on the particle table (64 B a row) is >= 1 MiB, half this machine's L2
 
 
 @kernel
@@ -80,8 +82,12 @@ def _scan(i, t, x, y, z, vx, vy, vz, P, cellc, chead, cnext, ncell, wrap_cell, w
     n0, n1 = ncell[0], ncell[1]
     c0, c1, c2 = cellc[i, 0], cellc[i, 1], cellc[i, 2]
     if 0 < c0 < n0 - 1 and 0 < c1 < n1 - 1 and (dim == 2 or 0 < c2 < ncell[2] - 1):
-        return _scan_interior(i, t, x, y, z, vx, vy, vz, P, c0 - 1 + n0 * (c1 - 1 + n1 * (c2 - 1)), chead, cnext,
-                              n0, n1, lo0, hi0, lo1, hi1, lo2, hi2, g)
+        corner = c0 - 1 + n0 * (c1 - 1 + n1 * (c2 - 1))
+        if P.shape[0] >= GATHER_MIN_N:
+            return _scan_interior_gathered(i, t, x, y, z, vx, vy, vz, P, corner, chead, cnext, n0, n1, lo0, hi0, lo1,
+                                           hi1, lo2, hi2, g)
+        return _scan_interior(i, t, x, y, z, vx, vy, vz, P, corner, chead, cnext, n0, n1, lo0, hi0, lo1, hi1, lo2,
+                              hi2, g)
     best, partner, second, partner2 = INF, -1, INF, -1
     for oz in range(lo2, hi2 + 1):
         cz = wrap_cell[2, c2 + oz]
@@ -99,10 +105,8 @@ def _scan(i, t, x, y, z, vx, vy, vz, P, cellc, chead, cnext, ncell, wrap_cell, w
                 sx = wrap_shift[0, c0 + ox]
                 while k >= 0:
                     if k != i:
-                        xk, yk, zk, vxk, vyk, vzk = state_at(P, k, t, g)
-                        tk = t + pair_time(x - xk - sx, y - yk - sy, z - zk - sz, vx - vxk, vy - vyk, vz - vzk)
-                        if tk < second:
-                            best, partner, second, partner2 = _top_two(best, partner, tk, k)
+                        best, partner, second, partner2 = _consider(k, t, x, y, z, vx, vy, vz, sx, sy, sz, P, g,
+                                                                    best, partner, second, partner2)
                     k = cnext[k]
     return best, partner, second, partner2
 
@@ -120,11 +124,59 @@ def _scan_interior(i, t, x, y, z, vx, vy, vz, P, corner, chead, cnext, n0, n1, l
                 k = chead[row + ox]
                 while k >= 0:
                     if k != i:
-                        xk, yk, zk, vxk, vyk, vzk = state_at(P, k, t, g)
-                        tk = t + pair_time(x - xk, y - yk, z - zk, vx - vxk, vy - vyk, vz - vzk)
-                        if tk < second:
-                            best, partner, second, partner2 = _top_two(best, partner, tk, k)
+                        best, partner, second, partner2 = _consider(k, t, x, y, z, vx, vy, vz, 0.0, 0.0, 0.0, P, g,
+                                                                    best, partner, second, partner2)
                     k = cnext[k]
+    return best, partner, second, partner2
+
+
+@inlined
+def _scan_interior_gathered(i, t, x, y, z, vx, vy, vz, P, corner, chead, cnext, n0, n1, lo0, hi0, lo1, hi1, lo2, hi2,
+                            g):
+    """`_scan_interior` in two passes, for systems beyond the caches: the cell lists are walked first,
+    collecting the neighbours and starting the load of each one's row, then the pair times are
+    computed. In one loop each neighbour's load waited behind the previous one's roots. Back to back
+    (with the branchless pair_time): 1.04-1.10x at N = 125000, nu = 0.15, 1.05-1.23x at nu = 0.40,
+    1.07-1.09x on the thesis plates; but 0.95-0.97x at N = 4000 and 0.86-0.89x in the 2D channels
+    of N = 1e4 and below, hence only from GATHER_MIN_N particles on."""
+    best, partner, second, partner2 = INF, -1, INF, -1
+    found = stack_ints(SCAN_BATCH)
+    m = 0
+    for oz in range(lo2, hi2 + 1):
+        for oy in range(lo1, hi1 + 1):
+            row = corner + n0 * (oy + n1 * oz)
+            for ox in range(lo0, hi0 + 1):
+                k = chead[row + ox]
+                while k >= 0:
+                    if k != i:
+                        prefetch(P, k)
+                        found[m] = k
+                        m += 1
+                        if m == SCAN_BATCH:
+                            best, partner, second, partner2 = _earliest_of(t, x, y, z, vx, vy, vz, P, found, m,
+                                                                           best, partner, second, partner2, g)
+                            m = 0
+                    k = cnext[k]
+    return _earliest_of(t, x, y, z, vx, vy, vz, P, found, m, best, partner, second, partner2, g)
+
+
+@inlined
+def _earliest_of(t, x, y, z, vx, vy, vz, P, found, m, best, partner, second, partner2, g):
+    """Merge the pair collisions with found[:m] into the two earliest so far."""
+    for q in range(m):
+        best, partner, second, partner2 = _consider(found[q], t, x, y, z, vx, vy, vz, 0.0, 0.0, 0.0, P, g,
+                                                    best, partner, second, partner2)
+    return best, partner, second, partner2
+
+
+@kernel
+def _consider(k, t, x, y, z, vx, vy, vz, sx, sy, sz, P, g, best, partner, second, partner2):
+    """Merge the pair collision of (x, v) at time t with particle k, seen shifted by the periodic image
+    shift (sx, sy, sz), into the two earliest so far (x - xk - 0.0 compiles to x - xk)."""
+    xk, yk, zk, vxk, vyk, vzk = state_at(P, k, t, g)
+    tk = t + pair_time(x - xk - sx, y - yk - sy, z - zk - sz, vx - vxk, vy - vyk, vz - vzk)
+    if tk < second:
+        return _top_two(best, partner, tk, k)
     return best, partner, second, partner2
 
 

@@ -19,18 +19,17 @@ def pair_time(dx, dy, dz, dvx, dvy, dvz):
 
     dr = r_i - r_j, dv = v_i - v_j. Uses t = (r^2 - 1)/(-b + sqrt(b^2 - v^2 (r^2 - 1))), b = dr.dv,
     which has no cancellation for b < 0 (the only case that can collide).
+
+    Without branches: every root is computed and the answer selected, as the sign tests are coin
+    tosses to the branch predictor (most neighbours in a scan recede or miss).
     """
     b = dx * dvx + dy * dvy + dz * dvz
-    if b >= 0.0:
-        return INF  # receding or moving parallel: no collision, even if overlapping
     f0 = dx * dx + dy * dy + dz * dz - 1.0
-    if f0 <= 0.0:
-        return 0.0  # touching or overlapping and approaching: collide now
     v2 = dvx * dvx + dvy * dvy + dvz * dvz
-    disc = b * b - v2 * f0
-    if disc <= 0.0:
-        return INF  # misses, or grazes
-    return f0 / (-b + math.sqrt(disc))
+    disc = b * b - v2 * f0  # (b * b may underflow to 0 when touching: f0 <= 0 collides whatever disc)
+    root = f0 / (-b + math.sqrt(max(disc, 0.0)))  # <= 0 when touching or overlapping: collide now
+    misses = (b >= 0.0) | ((f0 > 0.0) & (disc <= 0.0))
+    return INF if misses else max(root, 0.0)
 
 
 @kernel
