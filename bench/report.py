@@ -256,8 +256,8 @@ def render(suites: dict) -> str:
              "minute, ratios within one section less. Numbers are medians of repeats where a suite repeats.", "",
              ] + targets(suites) + ["", "## Goals", ""] + goals(suites) + [
              "", "The issue's speed goal against the peer code (1.5x) is not measured by these suites: the peer is "
-             "built and run outside this repository; its latest back-to-back ratios are in the last section "
-             "(granpois ~0.75x the peer: **not met**)."]
+             "built and run outside this repository; its back-to-back ratios, session by session, are in the table "
+             "of the last section, with a summary under it (**not met**)."]
     for name in ("engine_speed", "startup", "scaling", "thesis_run", "speed_error"):
         lines += ["", f"## {TITLES[name]}", ""]
         if name not in suites:

@@ -14,7 +14,7 @@ from .roots import linear_crossing, pair_time, parabolic_crossing, wall_time
 
 INF = math.inf
 SCAN_BATCH = 64  # neighbours collected before their pair times are computed (stack space: 8 bytes each)
-GATHER_MIN_N = 16384  # from here on the particle table (64 B a row) is >= 1 MiB, half this machine's L2
+GATHER_MIN_N = 16384  # from here on the particle table (64 B a row) is >= 1 MiB, half the benchmark machine's L2
 
 
 @kernel
@@ -172,7 +172,9 @@ def _earliest_of(t, x, y, z, vx, vy, vz, P, found, m, best, partner, second, par
 @kernel
 def _consider(k, t, x, y, z, vx, vy, vz, sx, sy, sz, P, g, best, partner, second, partner2):
     """Merge the pair collision of (x, v) at time t with particle k, seen shifted by the periodic image
-    shift (sx, sy, sz), into the two earliest so far (x - xk - 0.0 compiles to x - xk)."""
+    shift (sx, sy, sz), into the two earliest so far (x - xk - 0.0 compiles to x - xk).
+    A `kernel`, not `inlined`: LLVM inlines it anyway, and numba's own inlining at its three call
+    sites grew the cold compile from 22 to 30 s."""
     xk, yk, zk, vxk, vyk, vzk = state_at(P, k, t, g)
     tk = t + pair_time(x - xk - sx, y - yk - sy, z - zk - sz, vx - vxk, vy - vyk, vz - vzk)
     if tk < second:

@@ -28,6 +28,7 @@ def pair_time(dx, dy, dz, dvx, dvy, dvz):
     v2 = dvx * dvx + dvy * dvy + dvz * dvz
     disc = b * b - v2 * f0  # (b * b may underflow to 0 when touching: f0 <= 0 collides whatever disc)
     root = f0 / (-b + math.sqrt(max(disc, 0.0)))  # <= 0 when touching or overlapping: collide now
+    # receding or moving parallel (even if overlapping), or apart and passing by or grazing: never
     misses = (b >= 0.0) | ((f0 > 0.0) & (disc <= 0.0))
     return INF if misses else max(root, 0.0)
 
