@@ -1,8 +1,8 @@
 """The two ways of scanning an interior cell block (predict.py) give the same answer, bit for bit.
 
-`_scan_interior` walks the cell lists and computes each pair time as it goes; large systems use
-`_scan_interior_gathered`, which first collects the block's particles in batches of SCAN_BATCH
-(starting the load of each one's row) and then computes. The brute-force tests run systems too
+`_scan_interior` walks the cell lists and computes each pair time as it goes; for large systems
+(gather) it first collects the block's particles in batches of SCAN_BATCH (starting the load of
+each one's row) and then computes. The brute-force tests run systems too
 small for the gathered scan (predict.GATHER_MIN_N), so it is checked here against the direct one:
 same two earliest times and partners, for full blocks and for the layers a crossing scans, on coarse
 cells (side 2) whose blocks hold ~100 particles, so most scans fill a batch and start another.
@@ -12,7 +12,7 @@ import numpy as np
 from numba import njit
 
 from granpois.engine import predict
-from granpois.engine.predict import _scan_interior, _scan_interior_gathered, state_at
+from granpois.engine.predict import _scan_interior, state_at
 from granpois.testing import random_system
 
 
@@ -27,9 +27,9 @@ def _both_scans(i, t, P, cellc, chead, cnext, ncell, g, layer):
         o = 2 if layer & 1 else 0
         lo[layer >> 1], hi[layer >> 1] = o, o
     direct = _scan_interior(i, t, x, y, z, vx, vy, vz, P, corner, chead, cnext, n0, n1, lo[0], hi[0], lo[1], hi[1],
-                            lo[2], hi[2], g)
-    gathered = _scan_interior_gathered(i, t, x, y, z, vx, vy, vz, P, corner, chead, cnext, n0, n1, lo[0], hi[0],
-                                       lo[1], hi[1], lo[2], hi[2], g)
+                            lo[2], hi[2], g, False)
+    gathered = _scan_interior(i, t, x, y, z, vx, vy, vz, P, corner, chead, cnext, n0, n1, lo[0], hi[0], lo[1], hi[1],
+                              lo[2], hi[2], g, True)
     return direct, gathered
 
 

@@ -83,11 +83,8 @@ def _scan(i, t, x, y, z, vx, vy, vz, P, cellc, chead, cnext, ncell, wrap_cell, w
     c0, c1, c2 = cellc[i, 0], cellc[i, 1], cellc[i, 2]
     if 0 < c0 < n0 - 1 and 0 < c1 < n1 - 1 and (dim == 2 or 0 < c2 < ncell[2] - 1):
         corner = c0 - 1 + n0 * (c1 - 1 + n1 * (c2 - 1))
-        if P.shape[0] >= GATHER_MIN_N:
-            return _scan_interior_gathered(i, t, x, y, z, vx, vy, vz, P, corner, chead, cnext, n0, n1, lo0, hi0, lo1,
-                                           hi1, lo2, hi2, g)
         return _scan_interior(i, t, x, y, z, vx, vy, vz, P, corner, chead, cnext, n0, n1, lo0, hi0, lo1, hi1, lo2,
-                              hi2, g)
+                              hi2, g, P.shape[0] >= GATHER_MIN_N)
     best, partner, second, partner2 = INF, -1, INF, -1
     for oz in range(lo2, hi2 + 1):
         cz = wrap_cell[2, c2 + oz]
@@ -112,33 +109,18 @@ def _scan(i, t, x, y, z, vx, vy, vz, P, cellc, chead, cnext, ncell, wrap_cell, w
 
 
 @inlined
-def _scan_interior(i, t, x, y, z, vx, vy, vz, P, corner, chead, cnext, n0, n1, lo0, hi0, lo1, hi1, lo2, hi2, g):
+def _scan_interior(i, t, x, y, z, vx, vy, vz, P, corner, chead, cnext, n0, n1, lo0, hi0, lo1, hi1, lo2, hi2, g,
+                   gather):
     """`_scan` for a cell away from the box's faces: the neighbour cells by plain index arithmetic
     from the block's lowest cell `corner`, no image shifts. One dependent load less per cell than
-    the tables: the scan alone 1.1x faster at N = 4000 and 1.25x at N = 125000 (3D, nu = 0.15)."""
-    best, partner, second, partner2 = INF, -1, INF, -1
-    for oz in range(lo2, hi2 + 1):
-        for oy in range(lo1, hi1 + 1):
-            row = corner + n0 * (oy + n1 * oz)
-            for ox in range(lo0, hi0 + 1):
-                k = chead[row + ox]
-                while k >= 0:
-                    if k != i:
-                        best, partner, second, partner2 = _consider(k, t, x, y, z, vx, vy, vz, 0.0, 0.0, 0.0, P, g,
-                                                                    best, partner, second, partner2)
-                    k = cnext[k]
-    return best, partner, second, partner2
+    the tables: the scan alone 1.1x faster at N = 4000 and 1.25x at N = 125000 (3D, nu = 0.15).
 
-
-@inlined
-def _scan_interior_gathered(i, t, x, y, z, vx, vy, vz, P, corner, chead, cnext, n0, n1, lo0, hi0, lo1, hi1, lo2, hi2,
-                            g):
-    """`_scan_interior` in two passes, for systems beyond the caches: the cell lists are walked first,
-    collecting the neighbours and starting the load of each one's row, then the pair times are
-    computed. In one loop each neighbour's load waited behind the previous one's roots. Back to back
-    (with the branchless pair_time): 1.04-1.10x at N = 125000, nu = 0.15, 1.05-1.23x at nu = 0.40,
-    1.07-1.09x on the thesis plates; but 0.95-0.97x at N = 4000 and 0.86-0.89x in the 2D channels
-    of N = 1e4 and below, hence only from GATHER_MIN_N particles on."""
+    gather (for systems beyond the caches): in two passes, the cell lists walked first, collecting
+    the neighbours in batches and starting the load of each one's row, then the pair times computed.
+    In one pass each neighbour's load waited behind the previous one's roots. Back to back (with the
+    branchless pair_time): 1.04-1.10x at N = 125000, nu = 0.15, 1.05-1.23x at nu = 0.40, 1.07-1.09x
+    on the thesis plates; but 0.95-0.97x at N = 4000 and 0.86-0.89x in the 2D channels of N = 1e4
+    and below, hence only from GATHER_MIN_N particles on."""
     best, partner, second, partner2 = INF, -1, INF, -1
     found = stack_ints(SCAN_BATCH)
     m = 0
@@ -149,13 +131,17 @@ def _scan_interior_gathered(i, t, x, y, z, vx, vy, vz, P, corner, chead, cnext, 
                 k = chead[row + ox]
                 while k >= 0:
                     if k != i:
-                        prefetch(P, k)
-                        found[m] = k
-                        m += 1
-                        if m == SCAN_BATCH:
-                            best, partner, second, partner2 = _earliest_of(t, x, y, z, vx, vy, vz, P, found, m,
-                                                                           best, partner, second, partner2, g)
-                            m = 0
+                        if not gather:
+                            best, partner, second, partner2 = _consider(k, t, x, y, z, vx, vy, vz, 0.0, 0.0, 0.0, P,
+                                                                        g, best, partner, second, partner2)
+                        else:
+                            prefetch(P, k)
+                            found[m] = k
+                            m += 1
+                            if m == SCAN_BATCH:
+                                best, partner, second, partner2 = _earliest_of(t, x, y, z, vx, vy, vz, P, found, m,
+                                                                               best, partner, second, partner2, g)
+                                m = 0
                     k = cnext[k]
     return _earliest_of(t, x, y, z, vx, vy, vz, P, found, m, best, partner, second, partner2, g)
 
