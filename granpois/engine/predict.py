@@ -159,8 +159,8 @@ def _earliest_of(t, x, y, z, vx, vy, vz, P, found, m, best, partner, second, par
 def _consider(k, t, x, y, z, vx, vy, vz, sx, sy, sz, P, g, best, partner, second, partner2):
     """Merge the pair collision of (x, v) at time t with particle k, seen shifted by the periodic image
     shift (sx, sy, sz), into the two earliest so far (x - xk - 0.0 compiles to x - xk).
-    A `kernel`, not `inlined`: LLVM inlines it anyway, and numba's own inlining at its three call
-    sites grew the cold compile from 22 to 30 s."""
+    A `kernel`, not `inlined`: numba's own inlining at its three call sites grew the cold compile from
+    22 to 30 s, and as a kernel the scans ran as fast (0.99-1.01x in cache, back to back)."""
     xk, yk, zk, vxk, vyk, vzk = state_at(P, k, t, g)
     tk = t + pair_time(x - xk - sx, y - yk - sy, z - zk - sz, vx - vxk, vy - vyk, vz - vzk)
     if tk < second:
