@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import mmap
 
 import numpy as np
 
@@ -33,15 +34,45 @@ ARRAYS = ("P", "ev", "cand_t", "ncoll", "rapid", "image", "cellc", "chead", "cne
           "acc", "counts", "info", "log")
 
 
-def cache_aligned(a: np.ndarray) -> np.ndarray:
-    """`a` in memory that starts on a 64-byte cache line (a copy if it does not already)."""
-    if a.ctypes.data % 64 == 0:
-        return a
-    buf = np.empty(a.nbytes + 64, dtype=np.uint8)
-    start = -buf.ctypes.data % 64
-    out = buf[start:start + a.nbytes].view(a.dtype).reshape(a.shape)
-    out[...] = a
+HUGE_PAGE = 1 << 21  # bytes in an x86-64 transparent huge page
+LINE = 64  # bytes in a cache line
+
+
+def packed(arrays: list[np.ndarray]) -> list[np.ndarray]:
+    """Copies of `arrays` side by side in one block of memory, each starting on a cache line.
+
+    numpy places P 16 bytes past a line, so each 64-byte particle row would straddle two: two misses
+    per scanned neighbour beyond the caches (aligned, back to back: 1.04-1.07x at N = 1e6, 1.00-1.06x
+    at N = 125000, 3D, nu = 0.15). The block is in transparent huge pages where Linux offers them:
+    an event's loads are scattered over tens of MB, more than the TLB maps in 4 kB pages, and numpy
+    asks for huge pages only for arrays of 4 MB and more. Back to back: 1.04-1.07x at N = 125000 and
+    1.03-1.08x at N = 1e6 (3D, nu = 0.15), 0.98-1.02x in cache.
+    """
+    offsets, total = [], 0
+    for a in arrays:
+        offsets.append(total)
+        total += -(-a.nbytes // LINE) * LINE
+    block = _block(total)
+    out = []
+    for a, start in zip(arrays, offsets):
+        view = block[start:start + a.nbytes].view(a.dtype).reshape(a.shape)
+        view[...] = a
+        out.append(view)
     return out
+
+
+def _block(nbytes: int) -> np.ndarray:
+    """nbytes of zeroed memory on a cache line (in huge pages from 2 MB on, where offered)."""
+    if nbytes >= HUGE_PAGE and hasattr(mmap, "MADV_HUGEPAGE"):
+        # private: shared anonymous memory is shmem, which gets huge pages under another setting
+        region = mmap.mmap(-1, nbytes + HUGE_PAGE, flags=mmap.MAP_PRIVATE | mmap.MAP_ANONYMOUS)
+        region.madvise(mmap.MADV_HUGEPAGE)
+        buf = np.frombuffer(region, dtype=np.uint8)
+        start = -buf.ctypes.data % HUGE_PAGE
+    else:
+        buf = np.zeros(nbytes + LINE, dtype=np.uint8)
+        start = -buf.ctypes.data % LINE
+    return buf[start:start + nbytes]
 
 
 @dataclasses.dataclass
@@ -76,10 +107,8 @@ class System:
     log: np.ndarray
 
     def __post_init__(self) -> None:
-        # numpy (and h5py) place P 16 bytes past a cache line, so each 64-byte particle row would
-        # straddle two lines: two misses per scanned neighbour beyond the caches. Aligned, back to
-        # back: 1.04-1.07x at N = 1e6, 1.00-1.06x at N = 125000 (3D, nu = 0.15).
-        self.P = cache_aligned(self.P)
+        for name, array in zip(ARRAYS, packed([getattr(self, name) for name in ARRAYS])):
+            setattr(self, name, array)
 
     @property
     def n(self) -> int:
@@ -314,7 +343,7 @@ def from_particles(config: Config, positions: np.ndarray, velocities: np.ndarray
                     wrap_cell=wrap_cell, wrap_shift=wrap_shift,
                     params=make_params(config, n), acc=acc, counts=np.zeros(codes.NCOUNTS, dtype=np.int64),
                     info=np.full(4, -1, dtype=np.int64), log=np.zeros((log_capacity, 4), dtype=np.float64))
-    build_cells(system.P, cellc, chead, cnext, cprev, ncell, cellw, dim)
+    build_cells(system.P, system.cellc, system.chead, system.cnext, system.cprev, system.ncell, system.cellw, dim)
     predict_all(*system.predict_args(), t0)
     return system
 

@@ -146,11 +146,12 @@ def test_sigkill_resumes_from_last_checkpoint(long_reference, tmp_path):
     _resume_and_compare(run_dir, long_reference)
 
 
-def test_particle_rows_start_on_cache_lines_after_a_checkpoint(reference):
-    # h5py (like numpy) hands back P 16 bytes past a cache line; the System realigns it (state.py:
-    # a row straddling two lines costs two misses per scanned neighbour) without changing a value.
+def test_state_arrays_start_on_cache_lines_after_a_checkpoint(reference):
+    # h5py (like numpy) hands back P 16 bytes past a cache line; the System repacks every array on a
+    # line (state.packed: a row straddling two lines costs two misses per scanned neighbour) without
+    # changing a value.
     system, _, _ = checkpoint.read(reference)
     with h5py.File(reference / "checkpoint.h5") as f:
-        stored = f["state"]["P"][()]
-    assert system.P.ctypes.data % 64 == 0
-    np.testing.assert_array_equal(system.P, stored)
+        for name, array in system.arrays().items():
+            assert array.ctypes.data % 64 == 0, name
+            np.testing.assert_array_equal(array, f["state"][name][()], err_msg=name)
