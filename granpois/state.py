@@ -38,8 +38,8 @@ HUGE_PAGE = 1 << 21  # bytes in an x86-64 transparent huge page
 LINE = 64  # bytes in a cache line
 
 
-def packed(arrays: list[np.ndarray]) -> list[np.ndarray]:
-    """Copies of `arrays` side by side in one block of memory, each starting on a cache line.
+def pack(arrays: dict[str, np.ndarray]) -> None:
+    """Replace every array of the dict by a copy, side by side in one block of memory, each on a cache line.
 
     numpy places P 16 bytes past a line, so each 64-byte particle row would straddle two: two misses
     per scanned neighbour beyond the caches (aligned, back to back: 1.04-1.07x at N = 1e6, 1.00-1.06x
@@ -47,18 +47,27 @@ def packed(arrays: list[np.ndarray]) -> list[np.ndarray]:
     an event's loads are scattered over tens of MB, more than the TLB maps in 4 kB pages, and numpy
     asks for huge pages only for arrays of 4 MB and more. Back to back: 1.04-1.07x at N = 125000 and
     1.03-1.08x at N = 1e6 (3D, nu = 0.15), 0.98-1.02x in cache.
+
+    Each array is replaced as soon as it is copied (the block's pages are only touched then), so when
+    the dict holds the only references the peak memory is one copy plus the largest array.
     """
     offsets, total = [], 0
-    for a in arrays:
+    for a in arrays.values():
         offsets.append(total)
         total += -(-a.nbytes // LINE) * LINE
     block = _block(total)
-    out = []
-    for a, start in zip(arrays, offsets):
+    for name, start in zip(list(arrays), offsets):
+        a = arrays[name]
         view = block[start:start + a.nbytes].view(a.dtype).reshape(a.shape)
         view[...] = a
-        out.append(view)
-    return out
+        arrays[name] = view
+
+
+def packed_together(arrays) -> bool:
+    """True if the arrays are views of one block (as `pack` leaves them), each on a cache line."""
+    arrays = list(arrays)
+    base = arrays[0].base
+    return base is not None and all(a.base is base and a.ctypes.data % LINE == 0 for a in arrays)
 
 
 def _block(nbytes: int) -> np.ndarray:
@@ -107,8 +116,11 @@ class System:
     log: np.ndarray
 
     def __post_init__(self) -> None:
-        for name, array in zip(ARRAYS, packed([getattr(self, name) for name in ARRAYS])):
-            setattr(self, name, array)
+        arrays = self.arrays()
+        if not packed_together(arrays.values()):  # (a copy here doubles the memory for a moment)
+            pack(arrays)
+            for name, array in arrays.items():
+                setattr(self, name, array)
 
     @property
     def n(self) -> int:
@@ -327,22 +339,22 @@ def from_particles(config: Config, positions: np.ndarray, velocities: np.ndarray
     P[:, codes.VX:codes.VX + dim] = velocities
     P[:, codes.TLOC] = t0
     P[:, codes.TLAST] = -np.inf
-    cellc = np.zeros((n, 3), dtype=np.int64)
-    chead = np.full(int(np.prod(ncell)), -1, dtype=np.int64)
-    cnext = np.full(n, -1, dtype=np.int64)
-    cprev = np.full(n, -1, dtype=np.int64)
     heap_key, heap_id, heap_pos = new_heap(n)
     acc = np.zeros(codes.NACC + codes.NSTRESS * config.stress_bins, dtype=np.float64)
     acc[codes.A_TNOW] = acc[codes.A_TFRAME] = acc[codes.A_FRAME_CHECKED] = t0
     ev = np.zeros((n, codes.EV_COLS), dtype=np.int64)
     ev[:, codes.EV_CPARTNER] = ev[:, codes.EV_C2PARTNER] = -1
-    system = System(dim=dim, P=P, ev=ev, cand_t=np.full((n, 2), np.inf), ncoll=np.zeros(n, dtype=np.int64),
-                    rapid=np.zeros(n, dtype=np.int64), image=np.zeros((n, 3), dtype=np.int64), cellc=cellc,
-                    chead=chead, cnext=cnext, cprev=cprev, heap_key=heap_key, heap_id=heap_id,
-                    heap_pos=heap_pos, pid=np.arange(n, dtype=np.int64), box=box, ncell=ncell, cellw=cellw, walls=walls,
-                    wrap_cell=wrap_cell, wrap_shift=wrap_shift,
-                    params=make_params(config, n), acc=acc, counts=np.zeros(codes.NCOUNTS, dtype=np.int64),
-                    info=np.full(4, -1, dtype=np.int64), log=np.zeros((log_capacity, 4), dtype=np.float64))
+    arrays = dict(P=P, ev=ev, cand_t=np.full((n, 2), np.inf), ncoll=np.zeros(n, dtype=np.int64),
+                  rapid=np.zeros(n, dtype=np.int64), image=np.zeros((n, 3), dtype=np.int64),
+                  cellc=np.zeros((n, 3), dtype=np.int64), chead=np.full(int(np.prod(ncell)), -1, dtype=np.int64),
+                  cnext=np.full(n, -1, dtype=np.int64), cprev=np.full(n, -1, dtype=np.int64), heap_key=heap_key,
+                  heap_id=heap_id, heap_pos=heap_pos, pid=np.arange(n, dtype=np.int64), box=box, ncell=ncell,
+                  cellw=cellw, walls=walls, wrap_cell=wrap_cell, wrap_shift=wrap_shift, params=make_params(config, n),
+                  acc=acc, counts=np.zeros(codes.NCOUNTS, dtype=np.int64), info=np.full(4, -1, dtype=np.int64),
+                  log=np.zeros((log_capacity, 4), dtype=np.float64))
+    del P, heap_key, heap_id, heap_pos, acc, ev, box, ncell, cellw, walls, wrap_cell, wrap_shift
+    pack(arrays)  # the dict holds the only references: the peak is one copy, not two
+    system = System(dim=dim, **arrays)
     build_cells(system.P, system.cellc, system.chead, system.cnext, system.cprev, system.ncell, system.cellw, dim)
     predict_all(*system.predict_args(), t0)
     return system

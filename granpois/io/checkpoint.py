@@ -15,7 +15,7 @@ import numpy as np
 from .. import __version__
 from ..engine import codes
 from ..errors import RunDirError
-from ..state import ARRAYS, System
+from ..state import ARRAYS, System, pack
 
 SCHEMA = "granpois-checkpoint"
 SCHEMA_VERSION = 3  # 2: the co-moving frame (acc, counts, params grew); 3: pair runner-ups. Older ones are upgraded on read
@@ -81,6 +81,7 @@ def _read_one(path: Path) -> tuple[System, dict]:
         driver = {key: (value.item() if isinstance(value, np.generic) else value)
                   for key, value in f["driver"].attrs.items()}
         dim = int(f.attrs["dim"])
+    pack(arrays)  # here, not in System: the dict holds the only references, so the peak is one copy
     return System(dim=dim, **arrays), driver
 
 
