@@ -39,7 +39,7 @@ LINE = 64  # bytes in a cache line
 
 
 def pack(arrays: dict[str, np.ndarray]) -> None:
-    """Replace every array of the dict by a copy, side by side in one block of memory, each on a cache line.
+    """Replace every array of the dict by a copy, side by side in one block, each on a cache line.
 
     numpy places P 16 bytes past a line, so each 64-byte particle row would straddle two: two misses
     per scanned neighbour beyond the caches (aligned, back to back: 1.04-1.07x at N = 1e6, 1.00-1.06x

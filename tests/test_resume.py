@@ -148,7 +148,7 @@ def test_sigkill_resumes_from_last_checkpoint(long_reference, tmp_path):
 
 def test_state_arrays_start_on_cache_lines_after_a_checkpoint(reference):
     # h5py (like numpy) hands back P 16 bytes past a cache line; the System repacks every array on a
-    # line (state.packed: a row straddling two lines costs two misses per scanned neighbour) without
+    # line (state.pack: a row straddling two lines costs two misses per scanned neighbour) without
     # changing a value.
     system, _, _ = checkpoint.read(reference)
     with h5py.File(reference / "checkpoint.h5") as f:
