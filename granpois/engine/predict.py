@@ -15,6 +15,15 @@ from .roots import linear_crossing, pair_time, parabolic_crossing, wall_time
 INF = math.inf
 SCAN_BATCH = 64  # neighbours collected before their pair times are computed (stack space: 8 bytes each)
 GATHER_MIN_N = 32768  # the two-pass scan from here on: 0.99x at N = 20000, 1.01x at 40000 (3D, back to back)
+DIRECT, GATHER, PREFETCH = 0, 1, 2  # modes of _scan_interior
+
+
+@inlined
+def _scan_mode(n, dim):
+    """How `_scan_interior` walks the cells for n particles in dim dimensions."""
+    if n >= GATHER_MIN_N:
+        return PREFETCH
+    return GATHER if dim == 3 else DIRECT
 
 
 @kernel
@@ -84,7 +93,7 @@ def _scan(i, t, x, y, z, vx, vy, vz, P, cellc, chead, cnext, ncell, wrap_cell, w
     if 0 < c0 < n0 - 1 and 0 < c1 < n1 - 1 and (dim == 2 or 0 < c2 < ncell[2] - 1):
         corner = c0 - 1 + n0 * (c1 - 1 + n1 * (c2 - 1))
         return _scan_interior(i, t, x, y, z, vx, vy, vz, P, corner, chead, cnext, n0, n1, lo0, hi0, lo1, hi1, lo2,
-                              hi2, g, P.shape[0] >= GATHER_MIN_N)
+                              hi2, g, _scan_mode(P.shape[0], dim))
     best, partner, second, partner2 = INF, -1, INF, -1
     for oz in range(lo2, hi2 + 1):
         cz = wrap_cell[2, c2 + oz]
@@ -110,17 +119,21 @@ def _scan(i, t, x, y, z, vx, vy, vz, P, cellc, chead, cnext, ncell, wrap_cell, w
 
 @inlined
 def _scan_interior(i, t, x, y, z, vx, vy, vz, P, corner, chead, cnext, n0, n1, lo0, hi0, lo1, hi1, lo2, hi2, g,
-                   gather):
+                   mode):
     """`_scan` for a cell away from the box's faces: the neighbour cells by plain index arithmetic
     from the block's lowest cell `corner`, no image shifts. One dependent load less per cell than
     the tables: the scan alone 1.1x faster at N = 4000 and 1.25x at N = 125000 (3D, nu = 0.15).
 
-    gather (for systems beyond the caches): in two passes, the cell lists walked first, collecting
-    the neighbours in batches and starting the load of each one's row, then the pair times computed.
-    In one pass each neighbour's load waited behind the previous one's roots. Back to back (with the
-    branchless pair_time): 1.04-1.10x at N = 125000, nu = 0.15, 1.05-1.23x at nu = 0.40, 1.07-1.09x
-    on the thesis plates; but 0.95-0.97x at N = 4000 and 0.86-0.89x in the 2D channels of N = 1e4
-    and below, hence only from GATHER_MIN_N particles on."""
+    mode (see _scan_mode): DIRECT computes each pair time as the lists are walked. GATHER walks them
+    first, collecting the neighbours in batches, then computes the pair times; each cell's head is
+    taken without a branch (stored always, counted if it is a particle other than i), and only a
+    second member (rare in 3D, where a cell holds ~0.3 particles) takes one. PREFETCH also starts
+    the load of each one's row as it is found: in one pass each neighbour's load waited behind the
+    previous one's roots (with the branchless pair_time, back to back: 1.04-1.10x at N = 125000,
+    nu = 0.15, 1.05-1.23x at nu = 0.40, 1.07-1.09x on the thesis plates). The branchless head:
+    1.05-1.07x at N = 4000 (3D), where the walk with a branch per cell was 0.95-0.97x the direct one.
+    In 2D a cell holds ~1.4 disks, so the second-member branch is a coin toss; there the walk in two
+    passes (with a branch per cell) was 0.86-0.89x, and 2D in cache stays direct."""
     best, partner, second, partner2 = INF, -1, INF, -1
     found = stack_ints(SCAN_BATCH)
     m = 0
@@ -129,19 +142,33 @@ def _scan_interior(i, t, x, y, z, vx, vy, vz, P, corner, chead, cnext, n0, n1, l
             row = corner + n0 * (oy + n1 * oz)
             for ox in range(lo0, hi0 + 1):
                 k = chead[row + ox]
-                while k >= 0:
-                    if k != i:
-                        if not gather:
+                if mode == DIRECT:
+                    while k >= 0:
+                        if k != i:
                             best, partner, second, partner2 = _consider(k, t, x, y, z, vx, vy, vz, 0.0, 0.0, 0.0, P,
                                                                         g, best, partner, second, partner2)
-                        else:
-                            prefetch(P, k)
-                            found[m] = k
-                            m += 1
-                            if m == SCAN_BATCH:
-                                best, partner, second, partner2 = _earliest_of(t, x, y, z, vx, vy, vz, P, found, m,
-                                                                               best, partner, second, partner2, g)
-                                m = 0
+                        k = cnext[k]
+                    continue
+                # the head without a branch: stored always, kept if a particle other than i
+                found[m] = k
+                if mode == PREFETCH:
+                    prefetch(P, k)  # (k = -1: the line before P, harmless)
+                m += (k >= 0) & (k != i)
+                if m == SCAN_BATCH:
+                    best, partner, second, partner2 = _earliest_of(t, x, y, z, vx, vy, vz, P, found, m, best,
+                                                                   partner, second, partner2, g)
+                    m = 0
+                nxt = cnext[max(k, 0)]
+                k = nxt if k >= 0 else -1
+                while k >= 0:  # a second member (rare in 3D): this branch is mostly not taken
+                    found[m] = k
+                    if mode == PREFETCH:
+                        prefetch(P, k)
+                    m += k != i
+                    if m == SCAN_BATCH:
+                        best, partner, second, partner2 = _earliest_of(t, x, y, z, vx, vy, vz, P, found, m, best,
+                                                                       partner, second, partner2, g)
+                        m = 0
                     k = cnext[k]
     return _earliest_of(t, x, y, z, vx, vy, vz, P, found, m, best, partner, second, partner2, g)
 
