@@ -149,28 +149,30 @@ def _scan_interior(i, t, x, y, z, vx, vy, vz, P, corner, chead, cnext, n0, n1, l
                                                                         g, best, partner, second, partner2)
                         k = cnext[k]
                     continue
-                # the head without a branch: stored always, kept if a particle other than i
-                found[m] = k
-                if mode == PREFETCH:
-                    prefetch(P, k)  # (k = -1: the line before P, harmless)
-                m += (k >= 0) & (k != i)
-                if m == SCAN_BATCH:
-                    best, partner, second, partner2 = _earliest_of(t, x, y, z, vx, vy, vz, P, found, m, best,
-                                                                   partner, second, partner2, g)
-                    m = 0
+                # the head without a branch: collected always, kept if a particle other than i
+                m, best, partner, second, partner2 = _collect(max(k, 0), (k >= 0) & (k != i), mode, t, x, y, z, vx,
+                                                              vy, vz, P, found, m, best, partner, second, partner2, g)
                 nxt = cnext[max(k, 0)]
                 k = nxt if k >= 0 else -1
                 while k >= 0:  # a second member (rare in 3D): this branch is mostly not taken
-                    found[m] = k
-                    if mode == PREFETCH:
-                        prefetch(P, k)
-                    m += k != i
-                    if m == SCAN_BATCH:
-                        best, partner, second, partner2 = _earliest_of(t, x, y, z, vx, vy, vz, P, found, m, best,
-                                                                       partner, second, partner2, g)
-                        m = 0
+                    m, best, partner, second, partner2 = _collect(k, k != i, mode, t, x, y, z, vx, vy, vz, P, found, m,
+                                                                  best, partner, second, partner2, g)
                     k = cnext[k]
     return _earliest_of(t, x, y, z, vx, vy, vz, P, found, m, best, partner, second, partner2, g)
+
+
+@inlined
+def _collect(k, keep, mode, t, x, y, z, vx, vy, vz, P, found, m, best, partner, second, partner2, g):
+    """Put k into the batch found[m] (counted only if keep); a full batch is merged and emptied."""
+    found[m] = k
+    if mode == PREFETCH:
+        prefetch(P, k)
+    m += keep
+    if m == SCAN_BATCH:
+        best, partner, second, partner2 = _earliest_of(t, x, y, z, vx, vy, vz, P, found, m, best, partner, second,
+                                                       partner2, g)
+        m = 0
+    return m, best, partner, second, partner2
 
 
 @inlined
