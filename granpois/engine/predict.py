@@ -132,8 +132,9 @@ def _scan_interior(i, t, x, y, z, vx, vy, vz, P, corner, chead, cnext, n0, n1, l
     previous one's roots (with the branchless pair_time, back to back: 1.04-1.10x at N = 125000,
     nu = 0.15, 1.05-1.23x at nu = 0.40, 1.07-1.09x on the thesis plates). The branchless head:
     1.05-1.07x at N = 4000 (3D), where the walk with a branch per cell was 0.95-0.97x the direct one.
-    In 2D a cell holds ~1.4 disks, so the second-member branch is a coin toss; there the walk in two
-    passes (with a branch per cell) was 0.86-0.89x, and 2D in cache stays direct."""
+    In 2D a cell holds ~1.4 disks, so the second-member branch is a coin toss: there GATHER took
+    4.54-4.62 s for 6e6 events of the 2D channel (N = 1e4, nu = 0.1) against 3.85-3.94 s direct, and
+    2D in cache stays direct."""
     best, partner, second, partner2 = INF, -1, INF, -1
     found = stack_ints(SCAN_BATCH)
     m = 0
