@@ -124,14 +124,17 @@ def _scan_interior(i, t, x, y, z, vx, vy, vz, P, corner, chead, cnext, n0, n1, l
     from the block's lowest cell `corner`, no image shifts. One dependent load less per cell than
     the tables: the scan alone 1.1x faster at N = 4000 and 1.25x at N = 125000 (3D, nu = 0.15).
 
-    mode (see _scan_mode): DIRECT computes each pair time as the lists are walked. GATHER walks them
-    first, collecting the neighbours in batches, then computes the pair times; each cell's head is
-    taken without a branch (stored always, counted if it is a particle other than i), and only a
-    second member (rare in 3D, where a cell holds ~0.3 particles) takes one. PREFETCH also starts
-    the load of each one's row as it is found: in one pass each neighbour's load waited behind the
-    previous one's roots (with the branchless pair_time, back to back: 1.04-1.10x at N = 125000,
-    nu = 0.15, 1.05-1.23x at nu = 0.40, 1.07-1.09x on the thesis plates). The branchless head:
-    1.05-1.07x at N = 4000 (3D), where the walk with a branch per cell was 0.95-0.97x the direct one.
+    mode (see _scan_mode): DIRECT computes each pair time as the lists are walked. GATHER and PREFETCH
+    walk them first, collecting the neighbours in batches, then compute the pair times. PREFETCH
+    (beyond the caches) starts the load of each one's row as it is found: in one pass each
+    neighbour's load waited behind the previous one's roots (with the branchless pair_time, back to
+    back: 1.04-1.10x at N = 125000, nu = 0.15, 1.05-1.23x at nu = 0.40, 1.07-1.09x on the thesis
+    plates). GATHER (in cache, 3D) takes each cell's head without a branch (stored always, counted
+    if it is a particle other than i), so only a second member (rare in 3D, where a cell holds ~0.3
+    particles) takes one: 1.05-1.07x at N = 4000, where the walk with a branch per cell was
+    0.95-0.97x the direct one. Beyond the caches the branch per cell is better: predicted "empty",
+    the CPU runs ahead to the next cells' loads, where the branchless head makes it wait for each
+    one (0.80-0.91x at N = 1e6), hence PREFETCH keeps its own walk.
     In 2D a cell holds ~1.4 disks, so the second-member branch is a coin toss: there GATHER took
     4.54-4.62 s for 6e6 events of the 2D channel (N = 1e4, nu = 0.1) against 3.85-3.94 s direct, and
     2D in cache stays direct."""
@@ -150,24 +153,34 @@ def _scan_interior(i, t, x, y, z, vx, vy, vz, P, corner, chead, cnext, n0, n1, l
                                                                         g, best, partner, second, partner2)
                         k = cnext[k]
                     continue
-                # the head without a branch: collected always, kept if a particle other than i
-                m, best, partner, second, partner2 = _collect(max(k, 0), (k >= 0) & (k != i), mode, t, x, y, z, vx,
-                                                              vy, vz, P, found, m, best, partner, second, partner2, g)
+                if mode == PREFETCH:
+                    while k >= 0:
+                        if k != i:
+                            prefetch(P, k)
+                            found[m] = k
+                            m += 1
+                            if m == SCAN_BATCH:
+                                best, partner, second, partner2 = _earliest_of(t, x, y, z, vx, vy, vz, P, found, m,
+                                                                               best, partner, second, partner2, g)
+                                m = 0
+                        k = cnext[k]
+                    continue
+                # GATHER: the head without a branch, collected always and kept if a particle other than i
+                m, best, partner, second, partner2 = _collect(max(k, 0), (k >= 0) & (k != i), t, x, y, z, vx, vy, vz,
+                                                              P, found, m, best, partner, second, partner2, g)
                 nxt = cnext[max(k, 0)]
                 k = nxt if k >= 0 else -1
                 while k >= 0:  # a second member (rare in 3D): this branch is mostly not taken
-                    m, best, partner, second, partner2 = _collect(k, k != i, mode, t, x, y, z, vx, vy, vz, P, found, m,
-                                                                  best, partner, second, partner2, g)
+                    m, best, partner, second, partner2 = _collect(k, k != i, t, x, y, z, vx, vy, vz, P, found, m, best,
+                                                                  partner, second, partner2, g)
                     k = cnext[k]
     return _earliest_of(t, x, y, z, vx, vy, vz, P, found, m, best, partner, second, partner2, g)
 
 
 @inlined
-def _collect(k, keep, mode, t, x, y, z, vx, vy, vz, P, found, m, best, partner, second, partner2, g):
+def _collect(k, keep, t, x, y, z, vx, vy, vz, P, found, m, best, partner, second, partner2, g):
     """Put k into the batch found[m] (counted only if keep); a full batch is merged and emptied."""
     found[m] = k
-    if mode == PREFETCH:
-        prefetch(P, k)
     m += keep
     if m == SCAN_BATCH:
         best, partner, second, partner2 = _earliest_of(t, x, y, z, vx, vy, vz, P, found, m, best, partner, second,
