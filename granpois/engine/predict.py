@@ -14,7 +14,7 @@ from .roots import linear_crossing, pair_time, parabolic_crossing, wall_time
 
 INF = math.inf
 SCAN_BATCH = 64  # neighbours collected before their pair times are computed (stack space: 8 bytes each)
-GATHER_MIN_N = 32768  # the two-pass scan from here on: 0.99x at N = 20000, 1.01x at 40000 (3D, back to back)
+GATHER_MIN_N = 32768  # the prefetching scan from here on: 0.99x at N = 20000, 1.01x at 40000 (3D, back to back)
 DIRECT, GATHER, PREFETCH = 0, 1, 2  # modes of _scan_interior
 
 
