@@ -237,6 +237,9 @@ def test_job_array_survives_cancel_and_time_limit_signal_and_ends_as_direct_runs
 
     cluster.wait(requeued, 60, "task 2 to requeue itself")
     assert sw.read_state(sweep_dir / names[2])["state"] == "interrupted"
+    # the self-requeue killed the running task and revoked its credential; a start within the same
+    # second is refused ("Job credential revoked": slurmd compares whole seconds) and the task fails
+    time.sleep(2.0)
     cluster.run("scontrol", "update", f"JobId={job}_2", "StartTime=now")
 
     cluster.wait(lambda: cluster.queue_empty(job), 300, "the job array to finish", step=1.0)
