@@ -157,12 +157,8 @@ def _scan_interior(i, t, x, y, z, vx, vy, vz, P, corner, chead, cnext, n0, n1, l
                     while k >= 0:
                         if k != i:
                             prefetch(P, k)
-                            found[m] = k
-                            m += 1
-                            if m == SCAN_BATCH:
-                                best, partner, second, partner2 = _earliest_of(t, x, y, z, vx, vy, vz, P, found, m,
-                                                                               best, partner, second, partner2, g)
-                                m = 0
+                            m, best, partner, second, partner2 = _collect(k, 1, t, x, y, z, vx, vy, vz, P, found, m,
+                                                                          best, partner, second, partner2, g)
                         k = cnext[k]
                     continue
                 # GATHER: the head without a branch, collected always and kept if a particle other than i
