@@ -22,7 +22,7 @@ from .codes import (A_TNOW, C_CROSS, C_EVENTS, C_FRAME_AT, C_LOG, C_PAIR, C_SORT
 from .collide import collide_pair, collide_wall, move_to
 from .frame import check as frame_check
 from .jit import inlined, kernel, prefetch
-from .predict import predict
+from .predict import GATHER_MIN_N, predict
 from .reorder import reorder
 
 
@@ -75,6 +75,28 @@ def _prefetch_next(P, ev, cand_t, cellc, cnext, cprev, heap_id, heap_pos):
             prefetch(heap_pos, k)
 
 
+@inlined
+def _prefetch_ahead(k, P, ev, ncoll, cellc, chead, ncell, heap_pos):
+    """Beyond the caches, halfway through an event: start loading what the next event (particle k,
+    the calendar's smaller child, whose rows were prefetched at this event's start) reads first and
+    could not be asked for until those rows came in: the heads of its 3^dim cells and, for a pair
+    event, its partner's collision count, position row, cell and calendar entry."""
+    n0, n1 = ncell[0], ncell[1]
+    c0, c1, c2 = cellc[k, 0], cellc[k, 1], cellc[k, 2]
+    nz = 3 if ncell[2] > 1 else 1
+    for oz in range(nz):
+        cz = min(max(c2 - 1 + oz, 0), ncell[2] - 1)
+        for oy in range(3):
+            cy = min(max(c1 - 1 + oy, 0), n1 - 1)
+            prefetch(chead, max(c0 - 1, 0) + n0 * (cy + n1 * cz))
+    if ev[k, EV_KIND] == PAIR:
+        j = ev[k, EV_PARTNER]
+        prefetch(ncoll, j)
+        prefetch(P, j)
+        prefetch(cellc, j)
+        prefetch(heap_pos, j)
+
+
 @kernel
 def _log(log, counts, t, kind, i, j):
     """Append an event to the optional log (capacity 0: no log)."""
@@ -115,6 +137,7 @@ def run_events(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, h
     sort_every = int(params[P_SORT_EVERY])
     frame_every = int(params[P_FRAME_EVERY])
     n = 0
+    ahead = P.shape[0] >= GATHER_MIN_N
     while n < max_events:
         if sort_every > 0 and counts[C_EVENTS] >= counts[C_SORT_AT]:
             return ST_REORDER, n
@@ -165,6 +188,9 @@ def run_events(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, h
             _cross(i, j, t, P, image, cellc, chead, cnext, cprev, box, ncell, walls, g, acc)
             counts[C_CROSS] += 1
             layer = j  # only the cells the crossing brought into i's neighbourhood need a scan
+        if ahead:  # the next event is the calendar's smaller child unless this one's new times undercut it
+            _prefetch_ahead(heap_id[1] if heap_key[1] < heap_key[2] else heap_id[2], P, ev, ncoll, cellc, chead,
+                            ncell, heap_pos)
         ti = predict(i, t, P, ev, cand_t, ncoll, cellc, chead, cnext, box, ncell, cellw, walls, wrap_cell, wrap_shift,
                      dim, g, layer)
         heap_update(heap_key, heap_id, heap_pos, i, ti)
