@@ -80,7 +80,10 @@ def _prefetch_ahead(k, P, ev, ncoll, cellc, chead, ncell, heap_pos):
     """Beyond the caches, halfway through an event: start loading what the next event (particle k,
     the calendar's smaller child, whose rows were prefetched at this event's start) reads first and
     could not be asked for until those rows came in: the heads of its 3^dim cells and, for a pair
-    event, its partner's collision count, position row, cell and calendar entry."""
+    event, its partner's collision count, position row, cell and calendar entry. Back to back, the
+    same trajectory: 1.04-1.29x at N = 1e6 (3D), 1.12-1.39x (2D), 0.95-1.17x at N = 125000 (3D,
+    nu = 0.15; median ~1.06), 0.97-1.07x at nu = 0.40. Also prefetching the next particle's own and
+    its partner's collision counters and collapse counts: 0.87-1.05x, not kept."""
     n0, n1 = ncell[0], ncell[1]
     c0, c1, c2 = cellc[k, 0], cellc[k, 1], cellc[k, 2]
     nz = 3 if ncell[2] > 1 else 1
