@@ -3,10 +3,11 @@
 `_scan_interior` walks the cell lists and computes each pair time as it goes (DIRECT, 2D in cache);
 or it first collects the block's particles in batches of SCAN_BATCH, each cell's head without a
 branch, and then computes (GATHER, 3D in cache), or collects them with a branch per cell, starting
-the load of each one's row as it is found (PREFETCH, from predict.GATHER_MIN_N particles). The
+the load of each one's row as it is found (PREFETCH, from predict.BEYOND_CACHE_N particles). The
 brute-force tests run systems too small for the prefetching scan, and 3D ones too sparse to fill a
-batch, so the modes are checked here against each other: same two earliest times and partners, for full blocks and for the layers a crossing scans, on coarse
-cells (side 2) whose blocks hold ~100 particles, so most scans fill a batch and start another.
+batch, so the modes are checked here against each other: same two earliest times and partners, for
+full blocks and for the layers a crossing scans, on coarse cells (side 2) whose blocks hold ~100
+particles, so most scans fill a batch and start another.
 """
 
 import numpy as np

@@ -22,7 +22,7 @@ from .codes import (A_TNOW, C_CROSS, C_EVENTS, C_FRAME_AT, C_LOG, C_PAIR, C_SORT
 from .collide import collide_pair, collide_wall, move_to
 from .frame import check as frame_check
 from .jit import inlined, kernel, prefetch
-from .predict import GATHER_MIN_N, predict
+from .predict import BEYOND_CACHE_N, predict
 from .reorder import reorder
 
 
@@ -140,7 +140,7 @@ def run_events(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, h
     sort_every = int(params[P_SORT_EVERY])
     frame_every = int(params[P_FRAME_EVERY])
     n = 0
-    ahead = P.shape[0] >= GATHER_MIN_N
+    ahead = P.shape[0] >= BEYOND_CACHE_N
     while n < max_events:
         if sort_every > 0 and counts[C_EVENTS] >= counts[C_SORT_AT]:
             return ST_REORDER, n

@@ -14,14 +14,16 @@ from .roots import linear_crossing, pair_time, parabolic_crossing, wall_time
 
 INF = math.inf
 SCAN_BATCH = 64  # neighbours collected before their pair times are computed (stack space: 8 bytes each)
-GATHER_MIN_N = 32768  # the prefetching scan from here on: 0.99x at N = 20000, 1.01x at 40000 (3D, back to back)
+# from here on the state outgrows the caches: the prefetching scan (0.99x at N = 20000, 1.01x at
+# 40000, 3D, back to back) and the loop's prefetch one event ahead (loop._prefetch_ahead)
+BEYOND_CACHE_N = 32768
 DIRECT, GATHER, PREFETCH = 0, 1, 2  # modes of _scan_interior
 
 
 @inlined
 def _scan_mode(n, dim):
     """How `_scan_interior` walks the cells for n particles in dim dimensions."""
-    if n >= GATHER_MIN_N:
+    if n >= BEYOND_CACHE_N:
         return PREFETCH
     return GATHER if dim == 3 else DIRECT
 
