@@ -29,9 +29,9 @@ SORT_MIN_N = 4096  # below this the particle table fits in L2 and renumbering bu
 SORT_EVENTS_PER_PARTICLE = 20
 FRAME_CHECK_MIN_EVENTS = 1000  # a check of the co-moving frame costs O(N): at most one per N events
 
-ARRAYS = ("P", "ev", "cand_t", "ncoll", "rapid", "image", "cellc", "chead", "cnext", "cprev",
-          "heap_key", "heap_id", "heap_pos", "pid", "box", "ncell", "cellw", "walls", "wrap_cell", "wrap_shift", "params",
-          "acc", "counts", "info", "log")
+CALENDAR = ("heap_key", "heap_id", "event_t", "bucket", "chunk", "cal", "cal_t")  # engine/calendar.py
+ARRAYS = ("P", "ev", "cand_t", "ncoll", "rapid", "image", "cellc", "chead", "cnext", "cprev", *CALENDAR, "pid",
+          "box", "ncell", "cellw", "walls", "wrap_cell", "wrap_shift", "params", "acc", "counts", "info", "log")
 
 
 HUGE_PAGE = 1 << 21  # bytes in an x86-64 transparent huge page
@@ -99,9 +99,13 @@ class System:
     chead: np.ndarray
     cnext: np.ndarray
     cprev: np.ndarray
-    heap_key: np.ndarray
+    heap_key: np.ndarray  # the event calendar (engine/calendar.py)
     heap_id: np.ndarray
-    heap_pos: np.ndarray
+    event_t: np.ndarray
+    bucket: np.ndarray
+    chunk: np.ndarray
+    cal: np.ndarray
+    cal_t: np.ndarray
     pid: np.ndarray
     box: np.ndarray
     ncell: np.ndarray
@@ -133,13 +137,14 @@ class System:
     def kernel_args(self) -> tuple:
         """The leading arguments of engine.loop.advance, in order."""
         return (self.P, self.ev, self.cand_t, self.ncoll, self.rapid, self.image, self.cellc, self.chead, self.cnext,
-                self.cprev, self.heap_key, self.heap_id, self.heap_pos, self.pid, self.box, self.ncell, self.cellw,
+                self.cprev, self.heap_key, self.heap_id, self.event_t, self.bucket, self.chunk, self.cal, self.cal_t,
+                self.pid, self.box, self.ncell, self.cellw,
                 self.walls, self.wrap_cell, self.wrap_shift, self.dim, self.params, self.acc, self.counts, self.info, self.log)
 
     def predict_args(self) -> tuple:
         return (self.P, self.ev, self.cand_t, self.ncoll, self.cellc, self.chead, self.cnext, self.box, self.ncell,
                 self.cellw, self.walls, self.wrap_cell, self.wrap_shift, self.dim, self.params, self.heap_key,
-                self.heap_id, self.heap_pos)
+                self.heap_id, self.event_t, self.bucket, self.chunk, self.cal, self.cal_t)
 
     # --- projections to a sample time: read-only, the stored state is not moved --------------
     # They return rows in original particle order (row k = particle k of the initial state),
@@ -323,7 +328,7 @@ def make_params(config: Config, n: int) -> np.ndarray:
 def from_particles(config: Config, positions: np.ndarray, velocities: np.ndarray, t0: float = 0.0,
                    log_capacity: int = 0, cell_size: float | None = None) -> System:
     """A ready-to-run System from given positions/velocities (tests use this for scripted cases)."""
-    from .engine.calendar import new_heap
+    from .engine.calendar import new_calendar
     from .engine.cells import build_cells, cell_grid, wrap_tables
     from .engine.loop import predict_all
 
@@ -339,7 +344,6 @@ def from_particles(config: Config, positions: np.ndarray, velocities: np.ndarray
     P[:, codes.VX:codes.VX + dim] = velocities
     P[:, codes.TLOC] = t0
     P[:, codes.TLAST] = -np.inf
-    heap_key, heap_id, heap_pos = new_heap(n)
     acc = np.zeros(codes.NACC + codes.NSTRESS * config.stress_bins, dtype=np.float64)
     acc[codes.A_TNOW] = acc[codes.A_TFRAME] = acc[codes.A_FRAME_CHECKED] = t0
     ev = np.zeros((n, codes.EV_COLS), dtype=np.int64)
@@ -347,12 +351,12 @@ def from_particles(config: Config, positions: np.ndarray, velocities: np.ndarray
     arrays = dict(P=P, ev=ev, cand_t=np.full((n, 2), np.inf), ncoll=np.zeros(n, dtype=np.int64),
                   rapid=np.zeros(n, dtype=np.int64), image=np.zeros((n, 3), dtype=np.int64),
                   cellc=np.zeros((n, 3), dtype=np.int64), chead=np.full(int(np.prod(ncell)), -1, dtype=np.int64),
-                  cnext=np.full(n, -1, dtype=np.int64), cprev=np.full(n, -1, dtype=np.int64), heap_key=heap_key,
-                  heap_id=heap_id, heap_pos=heap_pos, pid=np.arange(n, dtype=np.int64), box=box, ncell=ncell,
+                  cnext=np.full(n, -1, dtype=np.int64), cprev=np.full(n, -1, dtype=np.int64), **new_calendar(n),
+                  pid=np.arange(n, dtype=np.int64), box=box, ncell=ncell,
                   cellw=cellw, walls=walls, wrap_cell=wrap_cell, wrap_shift=wrap_shift, params=make_params(config, n),
                   acc=acc, counts=np.zeros(codes.NCOUNTS, dtype=np.int64), info=np.full(4, -1, dtype=np.int64),
                   log=np.zeros((log_capacity, 4), dtype=np.float64))
-    del P, heap_key, heap_id, heap_pos, acc, ev, box, ncell, cellw, walls, wrap_cell, wrap_shift
+    del P, acc, ev, box, ncell, cellw, walls, wrap_cell, wrap_shift
     pack(arrays)  # the dict holds the only references: the peak is one copy, not two
     system = System(dim=dim, **arrays)
     build_cells(system.P, system.cellc, system.chead, system.cnext, system.cprev, system.ncell, system.cellw, dim)

@@ -1,32 +1,100 @@
-"""The event calendar (engine/calendar.py): an indexed binary min-heap, checked against its invariants.
+"""The event calendar (engine/calendar.py), checked against the plain minimum of the times set.
 
-After every update: each entry is no earlier than its parent, heap_pos inverts heap_id, and the top
-is the earliest of all the times set (ties excepted, exact comparison: the keys are the same floats).
+After every update, the calendar's first event must be the earliest of all particles' times (exact
+comparison: the keys are the same floats; ties broken either way), whatever the mix of near, far,
+infinite and repeated times, and however often buckets, the overflow and rebuilds come into play.
 """
 
 import numpy as np
 import pytest
 
-from granpois.engine.calendar import heap_build, heap_update, new_heap
+from granpois.engine.calendar import (BUCKET_EVENTS, DELTA, bucket_of, cal_build, cal_first, cal_push,
+                                      cal_reschedule_top, new_calendar)
+from granpois.state import CALENDAR
 
 
-def check(heap_key, heap_id, heap_pos, times):
-    n = len(times)
-    assert np.all(heap_key[1:] >= heap_key[(np.arange(1, n) - 1) // 2])  # heap order
-    np.testing.assert_array_equal(heap_pos[heap_id], np.arange(n))  # positions invert ids
-    np.testing.assert_array_equal(heap_key, times[heap_id])  # every particle's key is its own time
-    assert heap_key[0] == times.min()
+def _calendar(times):
+    c = new_calendar(len(times))
+    c["event_t"][:] = times
+    arrays = [c[name] for name in CALENDAR]
+    cal_build(*arrays)
+    return c, arrays
 
 
-@pytest.mark.parametrize("n", [1, 2, 3, 4, 7, 8, 100, 101])  # odd and even sizes: a last entry with and without a sibling
-def test_random_updates_keep_the_heap_valid(n):
-    rng = np.random.default_rng(n)
-    times = rng.exponential(size=n)
-    heap = new_heap(n)
-    heap_build(*heap, times.copy())
-    check(*heap, times)
-    for _ in range(40 * n):
-        i = int(rng.integers(n))
-        times[i] = rng.choice([times.min() + rng.exponential(), rng.exponential() * 3, np.inf, times.min()])
-        heap_update(*heap, i, times[i])
-        check(*heap, times)
+def _drive(n, steps, seed, scale=1.0, inf_share=0.0, partner_share=0.4, arrays=None):
+    """Pop the first event, reschedule it, and now and then another particle, checking each pop."""
+    rng = np.random.default_rng(seed)
+    c, arrays = arrays or _calendar(rng.exponential(scale, n))
+    times, now = c["event_t"], 0.0
+    for _ in range(steps):
+        h = cal_first(*arrays)
+        if not np.isfinite(times).any():
+            assert h == -1
+            return c, now
+        i, t = c["heap_id"][h], c["heap_key"][h]
+        assert t == times[i] == times.min() and t >= now
+        now = t
+        if rng.random() < partner_share:
+            j = int(rng.integers(n))
+            if j != i:  # sometimes into the current bucket, sometimes far beyond the buckets' reach
+                cal_push(j, np.inf if rng.random() < inf_share else now + rng.exponential(scale) *
+                         rng.choice([0.001, 1.0, 10.0, 1000.0]), *arrays)
+        ti = np.inf if rng.random() < inf_share else now + rng.exponential(scale) * rng.choice([0.0, 0.01, 1.0, 3.0, 50.0])
+        cal_reschedule_top(i, ti, *arrays)
+    return c, now
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 10, 100, 1000])
+def test_the_first_event_is_always_the_earliest(n):
+    _drive(n, 20000, n)
+
+
+def test_infinite_times_and_a_calendar_that_runs_dry():
+    _drive(300, 30000, 1, inf_share=0.05)  # runs until every time is inf, then reports none
+
+
+def test_the_width_adapts_to_the_time_scale_without_changing_the_order():
+    for scale in (1e-7, 1e5):
+        rng = np.random.default_rng(4)
+        c, arrays = _calendar(rng.exponential(scale, 2000))
+        c["cal_t"][DELTA] *= 1e4 if scale > 1 else 1e-4  # a width far off: rebuilt to the event rate's
+        cal_build(*arrays)
+        c, now = _drive(2000, 60000, 2, scale=scale, arrays=(c, arrays))
+        per_bucket = c["cal_t"][DELTA] * 60000 / now  # events per bucket at the run's mean rate
+        assert BUCKET_EVENTS / 8 < per_bucket < 8 * BUCKET_EVENTS, per_bucket
+
+
+def test_bucket_bounds_are_exact():
+    """A time is in bucket k iff t0 + k delta <= t < t0 + (k + 1) delta, computed one way everywhere."""
+    c, _ = _calendar(np.array([0.3]))
+    cal_t = c["cal_t"]
+    cal_t[0], cal_t[1], cal_t[2] = 0.3, 0.1, 1.0 / 0.1
+    for k in range(1, 2000):
+        bound = cal_t[0] + k * cal_t[DELTA]
+        assert bucket_of(bound, cal_t) == k
+        assert bucket_of(np.nextafter(bound, -np.inf), cal_t) == k - 1
+    assert bucket_of(np.inf, cal_t) > 10**15 and bucket_of(np.nan, cal_t) < -10**15
+
+
+def test_a_nan_time_comes_first():
+    c, arrays = _calendar(np.linspace(1.0, 2.0, 50))
+    h = cal_first(*arrays)
+    cal_push(7, np.nan, *arrays)  # the loop must meet it at once, to stop with its error
+    h = cal_first(*arrays)
+    assert c["heap_id"][h] == 7 and np.isnan(c["heap_key"][h])
+
+
+def test_stale_entries_never_fill_the_calendar():
+    """Rescheduling the same few particles over and over leaves stale entries in buckets; the chunk
+    pool and the run are compacted before they run out."""
+    rng = np.random.default_rng(5)
+    n = 64
+    c, arrays = _calendar(rng.exponential(1.0, n))
+    for _ in range(200000):
+        h = cal_first(*arrays)
+        i, t = c["heap_id"][h], c["heap_key"][h]
+        assert t == c["event_t"].min()
+        for j in rng.integers(n, size=3):
+            if j != i:
+                cal_push(int(j), t + rng.exponential(1.0), *arrays)
+        cal_reschedule_top(i, t + rng.exponential(1.0), *arrays)

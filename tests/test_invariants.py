@@ -70,7 +70,7 @@ def check_state(s):
     for a in range(dim):
         if walls[a]:
             assert r[:, a].min() >= 0.5 - 1e-9 and r[:, a].max() <= box[a] - 0.5 + 1e-9, f"inside wall {a}"
-    assert np.all(s.heap_key >= t), "an event scheduled in the past"
+    assert np.all(s.event_t >= t), "an event scheduled in the past"
     assert np.all(s.P[:, codes.TLOC] <= t), "a particle's local time is ahead of the clock"
     assert int(s.ncoll.sum()) == 2 * int(s.counts[codes.C_PAIR]) + int(s.counts[codes.C_WALL])
 

@@ -1,83 +1,371 @@
-"""The event calendar: an indexed binary min-heap over particles, keys stored inline.
+"""The event calendar: a small binary heap of the near future over buckets of the far future.
 
-Every particle owns exactly one entry (its next event time, inf if none). Interface: `heap_build`,
-`heap_update(i, t)`, and the top is `heap_id[0]` / `heap_key[0]`. Keys live in the heap array itself
-(not looked up through the particle), so a sift touches one array of (key, id) pairs.
+Every particle has one next-event time, `event_t[i]` (inf if none). Time is cut into buckets of
+width `delta` from `t0` (bucket k holds [t0 + k delta, t0 + (k + 1) delta), the bounds computed the
+same way everywhere, so a time's bucket is exact). Events of the current bucket `cur` and earlier
+live in a binary min-heap (`heap_key`, `heap_id`, `cal[SIZE]` entries) of ~`BUCKET_EVENTS` entries,
+which stays in L1; later events are appended to one of `nb` cyclic buckets, or to the overflow
+bucket beyond `cur + nb`. When the heap runs empty, the next bucket moves into it.
+
+Why not one heap over all particles: its sift runs ~log2(N) levels deep, and beyond the top levels
+each one misses the caches. Timed inside the event loop (3D, nu = 0.15) the heap took 18 % of an
+event at N = 4000, ~25 % at 125000 and 30 % (560 ns) at 1e6. An append to a bucket touches one line.
+
+Entries are never removed: an entry is valid while its key is the particle's `event_t` (and, in a
+bucket, while that time still falls in the bucket). A rescheduled particle leaves a stale entry
+behind, dropped when its bucket moves into the heap or when it reaches the heap's top; a particle
+rescheduled twice into one bucket has two equal entries, and the second is stale once the first
+has been processed. Buckets are chains of 64-byte chunks of `CHUNK_IDS` ids, taken from a free list.
+
+Interface: `cal_first` (the top is then the earliest event: `heap_id[0]` at `heap_key[0]`),
+`cal_reschedule_top(i, t)` for the particle at the top, `cal_push(i, t)` for any other,
+`cal_build`, `new_calendar`. Bucket width adapts: every `ADAPT_EVERY` buckets the events per bucket
+are counted and, if off by more than 4x, the calendar is rebuilt with a new width. The order of
+events is the order of their times whatever the width (ties apart), so the width never changes
+a trajectory.
 """
+
+import math
 
 import numpy as np
 
-from .jit import kernel, prefetch
+from .jit import inlined, kernel, prefetch
+
+INF = math.inf
+FAR = 1 << 62  # the bucket of an infinite time
+BUCKET_EVENTS = 32  # events per bucket the width aims at: the heap's size
+ADAPT_EVERY = 256  # buckets between checks of the width
+CHUNK_IDS = 15  # ids per chunk; its 16th int32 links the chunk to the next one
+
+# cal (int64) slots
+SIZE, CUR, FREE, NFREE, OVMIN, NBUCKETED, ADVANCES, POPS, HEAD = range(9)
+NCAL = 9
+# cal_t (float64) slots
+T0, DELTA, INV_DELTA = 0, 1, 2
+NCAL_T = 3
+
+
+@inlined
+def _bound(k, cal_t):
+    """Lower bound of bucket k (the one expression every bucket test uses)."""
+    return cal_t[T0] + k * cal_t[DELTA]
+
+
+@inlined
+def bucket_of(t, cal_t):
+    """The bucket of time t: k with _bound(k) <= t < _bound(k + 1); FAR if t = inf, -FAR if NaN."""
+    if t != t:
+        return -FAR  # into the heap, so that the loop meets it at once and stops
+    if t == INF:
+        return FAR
+    q = (t - cal_t[T0]) * cal_t[INV_DELTA]
+    if q >= 1e15:
+        return FAR - 1
+    k = int(math.floor(q))
+    while t < _bound(k, cal_t):
+        k -= 1
+    while t >= _bound(k + 1, cal_t):
+        k += 1
+    return k
+
+
+@inlined
+def _run_insert(run_key, run_id, cal, t, i):
+    """Insert (t, i) into the sorted run, after the entries not later than t: searched from the end,
+    since new times are mostly late. (A NaN goes to the front, where the loop meets it at once.)"""
+    p = cal[SIZE]
+    head = cal[HEAD]
+    cal[SIZE] = p + 1
+    while p > head and not run_key[p - 1] <= t:
+        run_key[p] = run_key[p - 1]
+        run_id[p] = run_id[p - 1]
+        p -= 1
+    run_key[p] = t
+    run_id[p] = i
 
 
 @kernel
-def _sift_up(heap_key, heap_id, heap_pos, p):
-    key = heap_key[p]
-    i = heap_id[p]
-    while p > 0:
-        parent = (p - 1) >> 1
-        if heap_key[parent] <= key:
-            break
-        heap_key[p] = heap_key[parent]
-        heap_id[p] = heap_id[parent]
-        heap_pos[heap_id[p]] = p
-        p = parent
-    heap_key[p] = key
-    heap_id[p] = i
-    heap_pos[i] = p
+def _sort_run(run_key, run_id, lo, hi):
+    """Sort entries lo:hi by key in place (Shell's sort with Knuth's gaps: for a bucket's few dozen
+    entries, an insertion sort; for a whole calendar's first bucket, n^1.5 at worst, not n^2)."""
+    gap = 1
+    while gap < (hi - lo) // 3:
+        gap = 3 * gap + 1
+    while gap > 0:
+        for p in range(lo + gap, hi):
+            t, i = run_key[p], run_id[p]
+            q = p
+            while q >= lo + gap and run_key[q - gap] > t:
+                run_key[q] = run_key[q - gap]
+                run_id[q] = run_id[q - gap]
+                q -= gap
+            run_key[q] = t
+            run_id[q] = i
+        gap //= 3
 
 
-@kernel
-def _sift_down(heap_key, heap_id, heap_pos, p):
-    n = heap_key.shape[0]
-    key = heap_key[p]
-    i = heap_id[p]
-    while True:
-        child = 2 * p + 1
-        if child >= n:
-            break
-        if 4 * p + 3 < n:  # the grandchildren: the next level loads while this one is compared
-            prefetch(heap_key, 4 * p + 3)
-            prefetch(heap_id, 4 * p + 3)
-        # the smaller child without a branch: which one it is is a coin toss, and a mispredicted
-        # branch at every level cost more than the compare (the heap's last entry has no sibling)
-        right = child + 1 if child + 1 < n else child
-        child += heap_key[right] < heap_key[child]
-        if heap_key[child] >= key:
-            break
-        heap_key[p] = heap_key[child]
-        heap_id[p] = heap_id[child]
-        heap_pos[heap_id[p]] = p
-        p = child
-    heap_key[p] = key
-    heap_id[p] = i
-    heap_pos[i] = p
+@inlined
+def _head_fill(m):
+    """Entries in the newest chunk of a bucket of m > 0 entries (the older ones are full)."""
+    return m - CHUNK_IDS * ((m - 1) // CHUNK_IDS)
 
 
-@kernel
-def heap_update(heap_key, heap_id, heap_pos, i, t):
-    """Set particle i's event time to t and restore the heap order."""
-    p = heap_pos[i]
-    old = heap_key[p]
-    heap_key[p] = t
-    if t < old:
-        _sift_up(heap_key, heap_id, heap_pos, p)
+@inlined
+def _append(bucket, chunk, cal, slot, i):
+    """Append particle i to bucket slot `slot` (a fresh chunk from the free list when full).
+    bucket[slot] = (newest chunk, entries)."""
+    c = bucket[slot, 0]
+    m = bucket[slot, 1]
+    f = _head_fill(m) if m > 0 else 0
+    if c < 0 or f == CHUNK_IDS:
+        new = cal[FREE]
+        cal[FREE] = chunk[new, CHUNK_IDS]
+        cal[NFREE] -= 1
+        chunk[new, CHUNK_IDS] = c
+        c, f = new, 0
+        bucket[slot, 0] = c
+    chunk[c, f] = i
+    bucket[slot, 1] = m + 1
+
+
+@inlined
+def _place(i, t, k, heap_key, heap_id, bucket, chunk, cal):
+    """File particle i's entry (time t, bucket k) in the heap, a bucket or the overflow."""
+    nb = bucket.shape[0] - 1
+    cur = cal[CUR]
+    if k <= cur:
+        _run_insert(heap_key, heap_id, cal, t, i)
+    elif k - cur < nb:
+        _append(bucket, chunk, cal, k & (nb - 1), i)
+        cal[NBUCKETED] += 1
     else:
-        _sift_down(heap_key, heap_id, heap_pos, p)
+        _append(bucket, chunk, cal, nb, i)
+        cal[OVMIN] = min(cal[OVMIN], k)
+
+
+@inlined
+def cal_push(i, t, heap_key, heap_id, event_t, bucket, chunk, cal, cal_t):
+    """Set particle i's next event to time t (its old entry, wherever it is, goes stale)."""
+    event_t[i] = t
+    _place(i, t, bucket_of(t, cal_t), heap_key, heap_id, bucket, chunk, cal)
+
+
+@inlined
+def cal_reschedule_top(i, t, heap_key, heap_id, event_t, bucket, chunk, cal, cal_t):
+    """Set the next event of particle i, whose entry is the heap's top, to time t."""
+    if heap_id[cal[HEAD]] != i:  # only if another event came in before this one (a NaN time)
+        cal_push(i, t, heap_key, heap_id, event_t, bucket, chunk, cal, cal_t)
+        return
+    event_t[i] = t
+    cal[POPS] += 1
+    cal[HEAD] += 1
+    _place(i, t, bucket_of(t, cal_t), heap_key, heap_id, bucket, chunk, cal)
 
 
 @kernel
-def heap_build(heap_key, heap_id, heap_pos, times):
-    """Fill the heap from per-particle event times (O(N) heapify)."""
-    n = times.shape[0]
+def _free_chain(c, chunk, cal):
+    while c >= 0:
+        nxt = chunk[c, CHUNK_IDS]
+        chunk[c, CHUNK_IDS] = cal[FREE]
+        cal[FREE] = c
+        cal[NFREE] += 1
+        c = nxt
+
+
+@kernel
+def _redistribute(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t):
+    """Move the overflow's entries that now fall within the buckets' reach into them (or the heap)."""
+    nb = bucket.shape[0] - 1
+    c, m = bucket[nb, 0], bucket[nb, 1]
+    if c < 0:
+        return
+    f = _head_fill(m)
+    bucket[nb, 0], bucket[nb, 1] = -1, 0
+    cal[OVMIN] = FAR
+    first = c
+    while c >= 0:
+        for q in range(f):
+            i = chunk[c, q]
+            t = event_t[i]
+            _place(i, t, bucket_of(t, cal_t), heap_key, heap_id, bucket, chunk, cal)
+        c, f = chunk[c, CHUNK_IDS], CHUNK_IDS
+    _free_chain(first, chunk, cal)
+
+
+@kernel
+def _transfer(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t):
+    """Move the valid entries of bucket cal[CUR] into the heap; free its chunks. False if the heap
+    could overflow (then nothing is moved)."""
+    nb = bucket.shape[0] - 1
+    cur = cal[CUR]
+    slot = cur & (nb - 1)
+    c, m = bucket[slot, 0], bucket[slot, 1]
+    if c < 0:
+        return True
+    if cal[SIZE] + m + 4 > heap_key.shape[0]:
+        return False
+    f = _head_fill(m)
+    bucket[slot, 0], bucket[slot, 1] = -1, 0
+    cal[NBUCKETED] -= m
+    lo, hi = _bound(cur, cal_t), _bound(cur + 1, cal_t)
+    first = c
+    while c >= 0:
+        nxt = chunk[c, CHUNK_IDS]
+        if nxt >= 0:
+            prefetch(chunk, nxt)
+        for q in range(f):  # the times are loaded independently: start them all first
+            prefetch(event_t, chunk[c, q])
+        for q in range(f):
+            i = chunk[c, q]
+            t = event_t[i]
+            if lo <= t < hi:  # else stale: i was rescheduled elsewhere
+                heap_key[cal[SIZE]], heap_id[cal[SIZE]] = t, i
+                cal[SIZE] += 1
+        c, f = nxt, CHUNK_IDS
+    _free_chain(first, chunk, cal)
+    _sort_run(heap_key, heap_id, cal[HEAD], cal[SIZE])
+    return True
+
+
+@kernel
+def _rebuild(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t, delta):
+    """Empty everything and file every particle's time again, with buckets of width delta from the
+    earliest time."""
+    n = event_t.shape[0]
+    t0 = INF
     for i in range(n):
-        heap_key[i] = times[i]
-        heap_id[i] = i
-        heap_pos[i] = i
-    for p in range((n - 2) // 2, -1, -1):
-        _sift_down(heap_key, heap_id, heap_pos, p)
+        if event_t[i] < t0:
+            t0 = event_t[i]
+    if t0 == INF:
+        t0 = 0.0
+    cal_t[T0] = t0
+    # a width below ~1e-12 of the clock would make empty buckets of equal bounds
+    cal_t[DELTA] = max(delta, 1e-12 * max(1.0, abs(t0)))
+    cal_t[INV_DELTA] = 1.0 / cal_t[DELTA]  # only for a first guess of a bucket: the bounds decide
+    nchunks = chunk.shape[0]
+    for c in range(nchunks):
+        chunk[c, CHUNK_IDS] = c + 1 if c + 1 < nchunks else -1
+    cal[FREE], cal[NFREE] = 0, nchunks
+    bucket[:, 0], bucket[:, 1] = -1, 0
+    cal[SIZE], cal[HEAD], cal[CUR], cal[OVMIN], cal[NBUCKETED] = 0, 0, 0, FAR, 0  # (the width's counts go on)
+    for i in range(n):
+        t = event_t[i]
+        k = bucket_of(t, cal_t)
+        if k <= 0:  # the run is sorted once, below
+            heap_key[cal[SIZE]], heap_id[cal[SIZE]] = t, i
+            cal[SIZE] += 1
+        else:
+            _place(i, t, k, heap_key, heap_id, bucket, chunk, cal)
+    _sort_run(heap_key, heap_id, 0, cal[SIZE])
 
 
-def new_heap(n: int):
-    """Empty heap arrays for n particles: (heap_key, heap_id, heap_pos)."""
-    return (np.full(n, np.inf, dtype=np.float64), np.arange(n, dtype=np.int64), np.arange(n, dtype=np.int64))
+@kernel
+def _adapted_width(cal, cal_t):
+    """The bucket width for BUCKET_EVENTS events per bucket, from the events and buckets since the
+    last check (ADAPT_EVERY of either); 0 if the width is within 4x of that."""
+    per_bucket = cal[POPS] / cal[ADVANCES]
+    cal[POPS], cal[ADVANCES] = 0, 0
+    if BUCKET_EVENTS / 4 <= per_bucket <= 4 * BUCKET_EVENTS:
+        return 0.0
+    return cal_t[DELTA] * min(max(BUCKET_EVENTS / max(per_bucket, 1e-3), 1.0 / 16), 16.0)
+
+
+@kernel
+def _next_bucket(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t):
+    """With the heap empty: move the next bucket into it. False if no event is left anywhere."""
+    nb = bucket.shape[0] - 1
+    was = cal[CUR]
+    if cal[NBUCKETED] == 0:  # nothing before the overflow: jump to its first bucket
+        if cal[OVMIN] == FAR:
+            return False  # only infinite times are left
+        if cal[OVMIN] == FAR - 1:  # times beyond the buckets' numbering: start them afresh
+            _rebuild(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t, cal_t[DELTA])
+            return True
+        cal[CUR] = max(cal[CUR], cal[OVMIN] - 1)
+    cal[CUR] += 1
+    cal[ADVANCES] += cal[CUR] - was  # buckets passed, for the width's check
+    if cal[OVMIN] - cal[CUR] < nb // 2:
+        m = bucket[nb, 1]  # each entry may go into the run, or open a chunk in a bucket: room for all, or afresh
+        if cal[NFREE] < min(m, nb) + m // CHUNK_IDS + 4 or cal[SIZE] + m + 4 > heap_key.shape[0]:
+            _rebuild(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t, cal_t[DELTA])
+            return True
+        _redistribute(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t)
+    if not _transfer(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t):
+        cal[CUR] -= 1  # too many for the heap: narrower buckets
+        _rebuild(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t, cal_t[DELTA] / 16)
+        return True
+    if cal[ADVANCES] >= ADAPT_EVERY or cal[POPS] >= ADAPT_EVERY * BUCKET_EVENTS:
+        width = _adapted_width(cal, cal_t)
+        if width > 0.0:
+            _rebuild(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t, width)
+    return True
+
+
+@inlined
+def cal_first(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t):
+    """Make the run's head the earliest event and return its index (-1: there is none). Inlined: the
+    head is most often valid, and as a call the seven arrays' fields were copied each time."""
+    h = cal[HEAD]
+    if h < cal[SIZE] and heap_key[h] == event_t[heap_id[h]] and cal[NFREE] >= 4 and cal[SIZE] + 4 <= heap_key.shape[0]:
+        return h
+    return _settle(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t)
+
+
+@kernel
+def _settle(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t):
+    """`cal_first` past its fast path: drops stale entries, moves buckets in, and compacts the
+    calendar when its chunks or run space run short (two entries per event at most are added
+    before the next call)."""
+    if cal[NFREE] < 4:
+        _rebuild(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t, cal_t[DELTA])
+    if cal[SIZE] + 4 > heap_key.shape[0]:
+        _rebuild(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t, cal_t[DELTA] / 16)
+    while True:
+        h = cal[HEAD]
+        if h < cal[SIZE]:
+            if heap_key[h] == event_t[heap_id[h]] or heap_key[h] != heap_key[h]:
+                return h
+            cal[HEAD] = h + 1
+        else:
+            cal[HEAD], cal[SIZE] = 0, 0
+            if not _next_bucket(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t):
+                return -1
+
+
+@kernel
+def cal_build(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t):
+    """File every particle's event_t afresh; the width is kept, or on a first build chosen for
+    BUCKET_EVENTS events per bucket (each particle has about one event per mean time ahead)."""
+    width = cal_t[DELTA]
+    if not width > 0.0:
+        n = event_t.shape[0]
+        t0 = INF
+        for i in range(n):
+            if event_t[i] < t0:
+                t0 = event_t[i]
+        total, finite = 0.0, 0
+        for i in range(n):
+            if event_t[i] < INF:
+                total += event_t[i] - t0
+                finite += 1
+        width = BUCKET_EVENTS * total / finite / n if finite > 0 and total > 0.0 else 1.0
+    _rebuild(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t, width)
+    cal_first(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t)
+
+
+def calendar_sizes(n: int) -> tuple[int, int, int]:
+    """(heap capacity, buckets, chunks) for n particles. Buckets: a power of two reaching ~16 mean
+    event times ahead (n / 8 buckets of BUCKET_EVENTS events); chunks: every particle once, plus as
+    many stale entries, plus a partly filled chunk per bucket."""
+    nb = 64
+    while nb < n // 8:
+        nb *= 2
+    return n + 4 * CHUNK_IDS + 8, nb, 2 * (n // CHUNK_IDS) + nb + 16
+
+
+def new_calendar(n: int) -> dict[str, np.ndarray]:
+    """Empty calendar arrays for n particles (cal_build fills them)."""
+    cap, nb, nchunks = calendar_sizes(n)
+    return dict(heap_key=np.full(cap, INF), heap_id=np.zeros(cap, dtype=np.int64), event_t=np.full(n, INF),
+                bucket=np.full((nb + 1, 2), -1, dtype=np.int64), chunk=np.full((nchunks, CHUNK_IDS + 1), -1, dtype=np.int32),
+                cal=np.zeros(NCAL, dtype=np.int64), cal_t=np.zeros(NCAL_T, dtype=np.float64))

@@ -14,7 +14,7 @@ import math
 
 from numba import njit
 
-from .calendar import heap_build, heap_update
+from .calendar import cal_build, cal_first, cal_push, cal_reschedule_top
 from .cells import cell_insert, cell_remove, flat_cell
 from .codes import (A_TNOW, C_CROSS, C_EVENTS, C_FRAME_AT, C_LOG, C_PAIR, C_SORT_AT, C_STALE, C_WALL, CROSS, EV_KIND,
                     EV_PARTNER, EV_PCOUNT, P_FRAME_EVERY, P_G, P_SORT_EVERY, PAIR, ST_COLLISION_LIMIT, ST_FRAME,
@@ -28,14 +28,12 @@ from .reorder import reorder
 
 @njit(cache=True)
 def predict_all(P, ev, cand_t, ncoll, cellc, chead, cnext, box, ncell, cellw, walls, wrap_cell, wrap_shift, dim,
-                params, heap_key, heap_id, heap_pos, t):
+                params, heap_key, heap_id, event_t, bucket, chunk, cal, cal_t, t):
     """Predict every particle's next event at time t and build the calendar."""
-    n = P.shape[0]
-    times = heap_key.copy()
-    for i in range(n):
-        times[i] = predict(i, t, P, ev, cand_t, ncoll, cellc, chead, cnext, box, ncell, cellw, walls, wrap_cell,
+    for i in range(P.shape[0]):
+        event_t[i] = predict(i, t, P, ev, cand_t, ncoll, cellc, chead, cnext, box, ncell, cellw, walls, wrap_cell,
                            wrap_shift, dim, params[P_G], -1)
-    heap_build(heap_key, heap_id, heap_pos, times)
+    cal_build(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t)
 
 
 @kernel
@@ -59,24 +57,24 @@ def _cross(i, code, t, P, image, cellc, chead, cnext, cprev, box, ncell, walls, 
 
 
 @inlined
-def _prefetch_next(P, ev, cand_t, cellc, cnext, cprev, heap_id, heap_pos):
-    """Start loading what the next event will read of its particle: after this event the calendar's
-    top is most often one of the root's two children. Beyond the caches: 1.16-1.21x at N = 1e6,
-    1.06-1.13x at N = 125000 (3D, nu = 0.15, with the calendar and partner prefetches); N = 4000: 1.0x."""
-    if heap_id.shape[0] > 2:
-        for c in (1, 2):
-            k = heap_id[c]
-            prefetch(P, k)
-            prefetch(ev, k)
-            prefetch(cellc, k)
-            prefetch(cand_t, k)
-            prefetch(cnext, k)
-            prefetch(cprev, k)
-            prefetch(heap_pos, k)
+def _prefetch_next(h, P, ev, cand_t, cellc, cnext, cprev, heap_id, event_t):
+    """Start loading what the next two events will read of their particles: the calendar's run is
+    sorted, so they are its entries after the head h unless this event's new times come first.
+    (With the binary heap it was the root's two children: 1.16-1.21x at N = 1e6, 1.06-1.13x at
+    N = 125000, 3D, nu = 0.15, with the calendar and partner prefetches; N = 4000: 1.0x.)"""
+    for c in (h + 1, h + 2):
+        k = heap_id[c]
+        prefetch(P, k)
+        prefetch(ev, k)
+        prefetch(cellc, k)
+        prefetch(cand_t, k)
+        prefetch(cnext, k)
+        prefetch(cprev, k)
+        prefetch(event_t, k)
 
 
 @inlined
-def _prefetch_ahead(k, P, ev, ncoll, cellc, chead, ncell, heap_pos):
+def _prefetch_ahead(k, P, ev, ncoll, cellc, chead, ncell, event_t):
     """Beyond the caches, halfway through an event: start loading what the next event (particle k,
     the calendar's smaller child, whose rows were prefetched at this event's start) reads first and
     could not be asked for until those rows came in: the heads of its 3^dim cells and, for a pair
@@ -97,7 +95,7 @@ def _prefetch_ahead(k, P, ev, ncoll, cellc, chead, ncell, heap_pos):
         prefetch(ncoll, j)
         prefetch(P, j)
         prefetch(cellc, j)
-        prefetch(heap_pos, j)
+        prefetch(event_t, j)
 
 
 @kernel
@@ -109,31 +107,32 @@ def _log(log, counts, t, kind, i, j):
         counts[C_LOG] = k + 1
 
 
-def advance(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, heap_key, heap_id, heap_pos, pid,
-            box, ncell, cellw, walls, wrap_cell, wrap_shift, dim, params, acc, counts, info, log, t_stop, max_events,
-            max_pairs):
+def advance(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, heap_key, heap_id, event_t, bucket, chunk,
+            cal, cal_t, pid, box, ncell, cellw, walls, wrap_cell, wrap_shift, dim, params, acc, counts, info, log,
+            t_stop, max_events, max_pairs):
     """Process events in time order up to t_stop / max_events / max_pairs pair collisions in total."""
     done = 0
     while True:
         status, n = run_events(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, heap_key, heap_id,
-                               heap_pos, pid, box, ncell, cellw, walls, wrap_cell, wrap_shift, dim, params, acc, counts,
+                               event_t, bucket, chunk, cal, cal_t, pid, box, ncell, cellw, walls, wrap_cell, wrap_shift, dim, params, acc, counts,
                                info, log, t_stop, max_events - done, max_pairs)
         done += n
         if status == ST_FRAME:
             if frame_check(P, acc[A_TNOW], params, acc, counts, box, cellw):
                 predict_all(P, ev, cand_t, ncoll, cellc, chead, cnext, box, ncell, cellw, walls, wrap_cell, wrap_shift,
-                            dim, params, heap_key, heap_id, heap_pos, acc[A_TNOW])
+                            dim, params, heap_key, heap_id, event_t, bucket, chunk, cal, cal_t, acc[A_TNOW])
         elif status == ST_REORDER:
-            reorder(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, heap_id, heap_pos, pid, ncell)
+            reorder(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, event_t, pid, ncell)
+            cal_build(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t)  # the ids have changed
             counts[C_SORT_AT] = counts[C_EVENTS] + int(params[P_SORT_EVERY])
         else:
             return status, done
 
 
 @kernel
-def run_events(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, heap_key, heap_id, heap_pos, pid,
-               box, ncell, cellw, walls, wrap_cell, wrap_shift, dim, params, acc, counts, info, log, t_stop, max_events,
-               max_pairs):
+def run_events(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, heap_key, heap_id, event_t, bucket,
+               chunk, cal, cal_t, pid, box, ncell, cellw, walls, wrap_cell, wrap_shift, dim, params, acc, counts, info,
+               log, t_stop, max_events, max_pairs):
     """The event loop of `advance`; also stops with ST_REORDER when the particles are due for renumbering
     and with ST_FRAME when the co-moving frame is due for a check."""
     g = params[P_G]
@@ -146,9 +145,10 @@ def run_events(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, h
             return ST_REORDER, n
         if frame_every > 0 and counts[C_EVENTS] >= counts[C_FRAME_AT]:
             return ST_FRAME, n
-        i = heap_id[0]
-        t = heap_key[0]
-        _prefetch_next(P, ev, cand_t, cellc, cnext, cprev, heap_id, heap_pos)
+        h = cal_first(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t)
+        t = heap_key[h] if h >= 0 else math.inf
+        i = heap_id[max(h, 0)]
+        _prefetch_next(h, P, ev, cand_t, cellc, cnext, cprev, heap_id, event_t)
         if t > t_stop:
             acc[A_TNOW] = t_stop
             return ST_REACHED, n
@@ -169,7 +169,6 @@ def run_events(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, h
                 counts[C_STALE] += 1  # the partner collided since: just predict again
                 layer = STALE
             else:
-                prefetch(heap_key, heap_pos[j])  # the partner's calendar entry is updated after the collision
                 status = collide_pair(i, j, t, P, ncoll, rapid, box, walls, dim, params, acc, counts, info)
                 if status > 0:
                     return status, n
@@ -179,7 +178,7 @@ def run_events(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, h
                     _log(log, counts, t, PAIR, pid[i], pid[j])
                 tj = predict(j, t, P, ev, cand_t, ncoll, cellc, chead, cnext, box, ncell, cellw, walls, wrap_cell,
                              wrap_shift, dim, g, -1)
-                heap_update(heap_key, heap_id, heap_pos, j, tj)
+                cal_push(j, tj, heap_key, heap_id, event_t, bucket, chunk, cal, cal_t)
         elif kind == WALL:
             status = collide_wall(i, j, t, P, ncoll, rapid, box, walls, dim, params, acc, counts, info)
             if status > 0:
@@ -192,11 +191,10 @@ def run_events(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, h
             counts[C_CROSS] += 1
             layer = j  # only the cells the crossing brought into i's neighbourhood need a scan
         if ahead:  # the next event is the calendar's smaller child unless this one's new times undercut it
-            _prefetch_ahead(heap_id[1] if heap_key[1] < heap_key[2] else heap_id[2], P, ev, ncoll, cellc, chead,
-                            ncell, heap_pos)
+            _prefetch_ahead(heap_id[h + 1], P, ev, ncoll, cellc, chead, ncell, event_t)
         ti = predict(i, t, P, ev, cand_t, ncoll, cellc, chead, cnext, box, ncell, cellw, walls, wrap_cell, wrap_shift,
                      dim, g, layer)
-        heap_update(heap_key, heap_id, heap_pos, i, ti)
+        cal_reschedule_top(i, ti, heap_key, heap_id, event_t, bucket, chunk, cal, cal_t)
         if collided and counts[C_PAIR] >= max_pairs:
             return ST_COLLISION_LIMIT, n
     return ST_MAX_EVENTS, n

@@ -40,8 +40,9 @@ def _permute_rows(a, perm):
 
 
 @njit(cache=True)
-def reorder(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, heap_id, heap_pos, pid, ncell):
-    """Renumber every particle array in cell order; the dynamics are unchanged."""
+def reorder(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, event_t, pid, ncell):
+    """Renumber every particle array in cell order; the dynamics are unchanged (the caller rebuilds
+    the calendar, which holds particle ids)."""
     perm = cell_order(cellc, ncell)
     n = perm.shape[0]
     inv = np.empty(n, dtype=np.int64)
@@ -54,7 +55,7 @@ def reorder(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, heap
     _permute_rows(rapid, perm)
     _permute_rows(image, perm)
     _permute_rows(cellc, perm)
-    _permute_rows(heap_pos, perm)
+    _permute_rows(event_t, perm)
     _permute_rows(pid, perm)
     for i in range(n):
         if ev[i, EV_KIND] == PAIR:
@@ -62,8 +63,6 @@ def reorder(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, heap
         for col in (EV_CPARTNER, EV_C2PARTNER):
             if ev[i, col] >= 0:
                 ev[i, col] = inv[ev[i, col]]
-    for p in range(n):
-        heap_id[p] = inv[heap_id[p]]
     # Rebuild the cell lists in ascending slot order (insert at the head, so go backwards).
     chead[:] = -1
     for i in range(n - 1, -1, -1):

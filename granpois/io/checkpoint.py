@@ -15,10 +15,13 @@ import numpy as np
 from .. import __version__
 from ..engine import codes
 from ..errors import RunDirError
-from ..state import ARRAYS, System, pack
+from ..state import ARRAYS, CALENDAR, System, pack
 
 SCHEMA = "granpois-checkpoint"
-SCHEMA_VERSION = 3  # 2: the co-moving frame (acc, counts, params grew); 3: pair runner-ups. Older ones are upgraded on read
+# 2: the co-moving frame (acc, counts, params grew); 3: pair runner-ups; 4: the bucket calendar.
+# Older ones are upgraded on read.
+SCHEMA_VERSION = 4
+V3_CALENDAR = ("heap_key", "heap_id", "heap_pos")
 NAME = "checkpoint.h5"
 PREV = "checkpoint.prev.h5"
 
@@ -68,16 +71,32 @@ def _upgrade_v2(arrays: dict) -> None:
     arrays["ev"] = np.hstack([arrays["ev"], np.tile(np.array([-1, 0], dtype=np.int64), (n, 1))])
 
 
+def _upgrade_v3(arrays: dict) -> None:
+    """A version-3 state kept one binary heap over all particles: each particle's time is its key
+    there, and the bucket calendar is built from those times (the same events in the same order)."""
+    from ..engine.calendar import cal_build, new_calendar
+
+    heap_key, heap_id = arrays.pop("heap_key"), arrays.pop("heap_id")
+    del arrays["heap_pos"]
+    calendar = new_calendar(len(heap_key))
+    calendar["event_t"][heap_id] = heap_key
+    cal_build(*(calendar[name] for name in ("heap_key", "heap_id", "event_t", "bucket", "chunk", "cal", "cal_t")))
+    arrays.update(calendar)
+
+
 def _read_one(path: Path) -> tuple[System, dict]:
     with h5py.File(path, "r") as f:
         if f.attrs.get("schema") != SCHEMA:
             raise RunDirError(f"{path}: not a granpois checkpoint")
-        arrays = {name: f["state"][name][()] for name in ARRAYS}
         version = int(f.attrs.get("schema_version", 1))
+        names = ARRAYS if version >= 4 else [n for n in ARRAYS if n not in CALENDAR] + list(V3_CALENDAR)
+        arrays = {name: f["state"][name][()] for name in names}
         if version < 2:
             _upgrade_v1(arrays)
         if version < 3:
             _upgrade_v2(arrays)
+        if version < 4:
+            _upgrade_v3(arrays)
         driver = {key: (value.item() if isinstance(value, np.generic) else value)
                   for key, value in f["driver"].attrs.items()}
         dim = int(f.attrs["dim"])
