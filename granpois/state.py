@@ -138,8 +138,8 @@ class System:
         """The leading arguments of engine.loop.advance, in order."""
         return (self.P, self.ev, self.cand_t, self.ncoll, self.rapid, self.image, self.cellc, self.chead, self.cnext,
                 self.cprev, self.heap_key, self.heap_id, self.event_t, self.bucket, self.chunk, self.cal, self.cal_t,
-                self.pid, self.box, self.ncell, self.cellw,
-                self.walls, self.wrap_cell, self.wrap_shift, self.dim, self.params, self.acc, self.counts, self.info, self.log)
+                self.pid, self.box, self.ncell, self.cellw, self.walls, self.wrap_cell, self.wrap_shift, self.dim,
+                self.params, self.acc, self.counts, self.info, self.log)
 
     def predict_args(self) -> tuple:
         return (self.P, self.ev, self.cand_t, self.ncoll, self.cellc, self.chead, self.cnext, self.box, self.ncell,

@@ -39,7 +39,7 @@ def _drive(n, steps, seed, scale=1.0, inf_share=0.0, partner_share=0.4, arrays=N
             if j != i:  # sometimes into the current bucket, sometimes far beyond the buckets' reach
                 cal_push(j, np.inf if rng.random() < inf_share else now + rng.exponential(scale) *
                          rng.choice([0.001, 1.0, 10.0, 1000.0]), *arrays)
-        ti = np.inf if rng.random() < inf_share else now + rng.exponential(scale) * rng.choice([0.0, 0.01, 1.0, 3.0, 50.0])
+        ti = np.inf if rng.random() < inf_share else now + rng.exponential(scale) * rng.choice([0.0, 0.01, 1, 3, 50])
         cal_reschedule_top(i, ti, *arrays)
     return c, now
 

@@ -1,28 +1,32 @@
-"""The event calendar: a small binary heap of the near future over buckets of the far future.
+"""The event calendar: a sorted run of the near future over buckets of the far future.
 
 Every particle has one next-event time, `event_t[i]` (inf if none). Time is cut into buckets of
 width `delta` from `t0` (bucket k holds [t0 + k delta, t0 + (k + 1) delta), the bounds computed the
-same way everywhere, so a time's bucket is exact). Events of the current bucket `cur` and earlier
-live in a binary min-heap (`heap_key`, `heap_id`, `cal[SIZE]` entries) of ~`BUCKET_EVENTS` entries,
-which stays in L1; later events are appended to one of `nb` cyclic buckets, or to the overflow
-bucket beyond `cur + nb`. When the heap runs empty, the next bucket moves into it.
+same way everywhere, so a time's bucket is exact). Events of the current bucket `cur` (and any
+earlier) are kept sorted in the run `heap_key[HEAD:SIZE]`, `heap_id[...]`: ~`BUCKET_EVENTS` entries,
+in L1, so taking the first event is an index step and the next ones are known exactly (the loop
+prefetches their rows). Later events are appended to one of `nb` cyclic buckets, or to the overflow
+bucket beyond `cur + nb`. When the run is used up, the next bucket is sorted into it.
 
-Why not one heap over all particles: its sift runs ~log2(N) levels deep, and beyond the top levels
-each one misses the caches. Timed inside the event loop (3D, nu = 0.15) the heap took 18 % of an
-event at N = 4000, ~25 % at 125000 and 30 % (560 ns) at 1e6. An append to a bucket touches one line.
+Why not one binary heap over all particles (as up to schema 3): its sift runs ~log2(N) levels
+deep, and below the top levels each one misses the caches. Timed inside the event loop (3D,
+nu = 0.15, cycle counter) the heap took 269 / 601 / 1462 cycles per event at N = 4000 / 125000 /
+1e6 (18 / ~25 / 30 % of an event); this calendar takes ~200 / ~300 / ~600, and an append to a
+bucket touches two lines.
 
 Entries are never removed: an entry is valid while its key is the particle's `event_t` (and, in a
 bucket, while that time still falls in the bucket). A rescheduled particle leaves a stale entry
-behind, dropped when its bucket moves into the heap or when it reaches the heap's top; a particle
+behind, dropped when its bucket is sorted into the run or when it reaches the run's head; a particle
 rescheduled twice into one bucket has two equal entries, and the second is stale once the first
-has been processed. Buckets are chains of 64-byte chunks of `CHUNK_IDS` ids, taken from a free list.
+has been processed. Buckets are chains of 64-byte chunks of `CHUNK_IDS` ids, taken from a free list;
+when chunks or run space run short, the calendar is rebuilt from `event_t`.
 
-Interface: `cal_first` (the top is then the earliest event: `heap_id[0]` at `heap_key[0]`),
-`cal_reschedule_top(i, t)` for the particle at the top, `cal_push(i, t)` for any other,
-`cal_build`, `new_calendar`. Bucket width adapts: every `ADAPT_EVERY` buckets the events per bucket
-are counted and, if off by more than 4x, the calendar is rebuilt with a new width. The order of
-events is the order of their times whatever the width (ties apart), so the width never changes
-a trajectory.
+Interface: `cal_first` (returns the run's head h: the earliest event is particle `heap_id[h]` at
+`heap_key[h]`), `cal_reschedule_top(i, t)` for the particle at the head, `cal_push(i, t)` for any
+other, `cal_build`, `new_calendar`. The width adapts: after `ADAPT_EVERY` buckets (or that many
+buckets' worth of events) the events per bucket are counted and, if off by more than 4x, the
+calendar is rebuilt with a new width. Events come in the order of their times whatever the width
+(ties apart, which exact times do not have), so neither the width nor a rebuild changes a trajectory.
 """
 
 import math
@@ -33,7 +37,7 @@ from .jit import inlined, kernel, prefetch
 
 INF = math.inf
 FAR = 1 << 62  # the bucket of an infinite time
-BUCKET_EVENTS = 32  # events per bucket the width aims at: the heap's size
+BUCKET_EVENTS = 32  # events per bucket the width aims at: the run's length (16 and 64: the same speed)
 ADAPT_EVERY = 256  # buckets between checks of the width
 CHUNK_IDS = 15  # ids per chunk; its 16th int32 links the chunk to the next one
 
@@ -55,7 +59,7 @@ def _bound(k, cal_t):
 def bucket_of(t, cal_t):
     """The bucket of time t: k with _bound(k) <= t < _bound(k + 1); FAR if t = inf, -FAR if NaN."""
     if t != t:
-        return -FAR  # into the heap, so that the loop meets it at once and stops
+        return -FAR  # into the run, so that the loop meets it at once and stops
     if t == INF:
         return FAR
     q = (t - cal_t[T0]) * cal_t[INV_DELTA]
@@ -130,7 +134,7 @@ def _append(bucket, chunk, cal, slot, i):
 
 @inlined
 def _place(i, t, k, heap_key, heap_id, bucket, chunk, cal):
-    """File particle i's entry (time t, bucket k) in the heap, a bucket or the overflow."""
+    """File particle i's entry (time t, bucket k) in the run, a bucket or the overflow."""
     nb = bucket.shape[0] - 1
     cur = cal[CUR]
     if k <= cur:
@@ -152,7 +156,7 @@ def cal_push(i, t, heap_key, heap_id, event_t, bucket, chunk, cal, cal_t):
 
 @inlined
 def cal_reschedule_top(i, t, heap_key, heap_id, event_t, bucket, chunk, cal, cal_t):
-    """Set the next event of particle i, whose entry is the heap's top, to time t."""
+    """Set the next event of particle i, whose entry is the run's head, to time t."""
     if heap_id[cal[HEAD]] != i:  # only if another event came in before this one (a NaN time)
         cal_push(i, t, heap_key, heap_id, event_t, bucket, chunk, cal, cal_t)
         return
@@ -174,7 +178,7 @@ def _free_chain(c, chunk, cal):
 
 @kernel
 def _redistribute(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t):
-    """Move the overflow's entries that now fall within the buckets' reach into them (or the heap)."""
+    """Move the overflow's entries that now fall within the buckets' reach into them (or the run)."""
     nb = bucket.shape[0] - 1
     c, m = bucket[nb, 0], bucket[nb, 1]
     if c < 0:
@@ -194,8 +198,8 @@ def _redistribute(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t):
 
 @kernel
 def _transfer(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t):
-    """Move the valid entries of bucket cal[CUR] into the heap; free its chunks. False if the heap
-    could overflow (then nothing is moved)."""
+    """Move the valid entries of bucket cal[CUR] into the run and sort it; free its chunks. False if
+    the run could overflow (then nothing is moved)."""
     nb = bucket.shape[0] - 1
     cur = cal[CUR]
     slot = cur & (nb - 1)
@@ -272,7 +276,7 @@ def _adapted_width(cal, cal_t):
 
 @kernel
 def _next_bucket(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t):
-    """With the heap empty: move the next bucket into it. False if no event is left anywhere."""
+    """With the run used up: sort the next bucket into it. False if no event is left anywhere."""
     nb = bucket.shape[0] - 1
     was = cal[CUR]
     if cal[NBUCKETED] == 0:  # nothing before the overflow: jump to its first bucket
@@ -291,7 +295,7 @@ def _next_bucket(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t):
             return True
         _redistribute(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t)
     if not _transfer(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t):
-        cal[CUR] -= 1  # too many for the heap: narrower buckets
+        cal[CUR] -= 1  # too many for the run: narrower buckets
         _rebuild(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t, cal_t[DELTA] / 16)
         return True
     if cal[ADVANCES] >= ADAPT_EVERY or cal[POPS] >= ADAPT_EVERY * BUCKET_EVENTS:
@@ -354,7 +358,7 @@ def cal_build(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t):
 
 
 def calendar_sizes(n: int) -> tuple[int, int, int]:
-    """(heap capacity, buckets, chunks) for n particles. Buckets: a power of two reaching ~16 mean
+    """(run capacity, buckets, chunks) for n particles. Buckets: a power of two reaching ~16 mean
     event times ahead (n / 8 buckets of BUCKET_EVENTS events); chunks: every particle once, plus as
     many stale entries, plus a partly filled chunk per bucket."""
     nb = 64
@@ -367,5 +371,6 @@ def new_calendar(n: int) -> dict[str, np.ndarray]:
     """Empty calendar arrays for n particles (cal_build fills them)."""
     cap, nb, nchunks = calendar_sizes(n)
     return dict(heap_key=np.full(cap, INF), heap_id=np.zeros(cap, dtype=np.int64), event_t=np.full(n, INF),
-                bucket=np.full((nb + 1, 2), -1, dtype=np.int64), chunk=np.full((nchunks, CHUNK_IDS + 1), -1, dtype=np.int32),
-                cal=np.zeros(NCAL, dtype=np.int64), cal_t=np.zeros(NCAL_T, dtype=np.float64))
+                bucket=np.full((nb + 1, 2), -1, dtype=np.int64),
+                chunk=np.full((nchunks, CHUNK_IDS + 1), -1, dtype=np.int32), cal=np.zeros(NCAL, dtype=np.int64),
+                cal_t=np.zeros(NCAL_T, dtype=np.float64))

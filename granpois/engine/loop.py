@@ -76,7 +76,7 @@ def _prefetch_next(h, P, ev, cand_t, cellc, cnext, cprev, heap_id, event_t):
 @inlined
 def _prefetch_ahead(k, P, ev, ncoll, cellc, chead, ncell, event_t):
     """Beyond the caches, halfway through an event: start loading what the next event (particle k,
-    the calendar's smaller child, whose rows were prefetched at this event's start) reads first and
+    the calendar run's next entry, whose rows were prefetched at this event's start) reads first and
     could not be asked for until those rows came in: the heads of its 3^dim cells and, for a pair
     event, its partner's collision count, position row, cell and calendar entry. Back to back, the
     same trajectory: 1.04-1.29x at N = 1e6 (3D), 1.12-1.39x (2D), 0.95-1.17x at N = 125000 (3D,
@@ -114,8 +114,8 @@ def advance(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, heap
     done = 0
     while True:
         status, n = run_events(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, heap_key, heap_id,
-                               event_t, bucket, chunk, cal, cal_t, pid, box, ncell, cellw, walls, wrap_cell, wrap_shift, dim, params, acc, counts,
-                               info, log, t_stop, max_events - done, max_pairs)
+                               event_t, bucket, chunk, cal, cal_t, pid, box, ncell, cellw, walls, wrap_cell,
+                               wrap_shift, dim, params, acc, counts, info, log, t_stop, max_events - done, max_pairs)
         done += n
         if status == ST_FRAME:
             if frame_check(P, acc[A_TNOW], params, acc, counts, box, cellw):
