@@ -358,11 +358,12 @@ def cal_build(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t):
 
 
 def calendar_sizes(n: int) -> tuple[int, int, int]:
-    """(run capacity, buckets, chunks) for n particles. Buckets: a power of two reaching ~16 mean
-    event times ahead (n / 8 buckets of BUCKET_EVENTS events); chunks: every particle once, plus as
-    many stale entries, plus a partly filled chunk per bucket."""
+    """(run capacity, buckets, chunks) for n particles. Buckets: the power of two in (n / 16, n / 8]
+    (at least 64), so they reach 2n to 4n events ahead, where a particle's next event is ~0.7n events
+    ahead on average; chunks: every particle once, plus as many stale entries, plus a partly filled
+    chunk per bucket (~15 bytes per particle with the bucket rows)."""
     nb = 64
-    while nb < n // 8:
+    while 2 * nb <= n // 8:
         nb *= 2
     return n + 4 * CHUNK_IDS + 8, nb, 2 * (n // CHUNK_IDS) + nb + 16
 
@@ -371,6 +372,6 @@ def new_calendar(n: int) -> dict[str, np.ndarray]:
     """Empty calendar arrays for n particles (cal_build fills them)."""
     cap, nb, nchunks = calendar_sizes(n)
     return dict(heap_key=np.full(cap, INF), heap_id=np.zeros(cap, dtype=np.int64), event_t=np.full(n, INF),
-                bucket=np.full((nb + 1, 2), -1, dtype=np.int64),
+                bucket=np.full((nb + 1, 2), -1, dtype=np.int32),
                 chunk=np.full((nchunks, CHUNK_IDS + 1), -1, dtype=np.int32), cal=np.zeros(NCAL, dtype=np.int64),
                 cal_t=np.zeros(NCAL_T, dtype=np.float64))
