@@ -29,7 +29,7 @@ SORT_MIN_N = 4096  # below this the particle table fits in L2 and renumbering bu
 SORT_EVENTS_PER_PARTICLE = 20
 FRAME_CHECK_MIN_EVENTS = 1000  # a check of the co-moving frame costs O(N): at most one per N events
 
-CALENDAR = ("heap_key", "heap_id", "event_t", "bucket", "chunk", "cal", "cal_t")  # engine/calendar.py
+CALENDAR = ("run_key", "run_id", "event_t", "bucket", "chunk", "cal", "cal_t")  # engine/calendar.py
 ARRAYS = ("P", "ev", "cand_t", "ncoll", "rapid", "image", "cellc", "chead", "cnext", "cprev", *CALENDAR, "pid",
           "box", "ncell", "cellw", "walls", "wrap_cell", "wrap_shift", "params", "acc", "counts", "info", "log")
 
@@ -99,8 +99,8 @@ class System:
     chead: np.ndarray
     cnext: np.ndarray
     cprev: np.ndarray
-    heap_key: np.ndarray  # the event calendar (engine/calendar.py)
-    heap_id: np.ndarray
+    run_key: np.ndarray  # the event calendar (engine/calendar.py)
+    run_id: np.ndarray
     event_t: np.ndarray
     bucket: np.ndarray
     chunk: np.ndarray
@@ -137,14 +137,14 @@ class System:
     def kernel_args(self) -> tuple:
         """The leading arguments of engine.loop.advance, in order."""
         return (self.P, self.ev, self.cand_t, self.ncoll, self.rapid, self.image, self.cellc, self.chead, self.cnext,
-                self.cprev, self.heap_key, self.heap_id, self.event_t, self.bucket, self.chunk, self.cal, self.cal_t,
+                self.cprev, self.run_key, self.run_id, self.event_t, self.bucket, self.chunk, self.cal, self.cal_t,
                 self.pid, self.box, self.ncell, self.cellw, self.walls, self.wrap_cell, self.wrap_shift, self.dim,
                 self.params, self.acc, self.counts, self.info, self.log)
 
     def predict_args(self) -> tuple:
         return (self.P, self.ev, self.cand_t, self.ncoll, self.cellc, self.chead, self.cnext, self.box, self.ncell,
-                self.cellw, self.walls, self.wrap_cell, self.wrap_shift, self.dim, self.params, self.heap_key,
-                self.heap_id, self.event_t, self.bucket, self.chunk, self.cal, self.cal_t)
+                self.cellw, self.walls, self.wrap_cell, self.wrap_shift, self.dim, self.params, self.run_key,
+                self.run_id, self.event_t, self.bucket, self.chunk, self.cal, self.cal_t)
 
     # --- projections to a sample time: read-only, the stored state is not moved --------------
     # They return rows in original particle order (row k = particle k of the initial state),

@@ -31,7 +31,7 @@ def _drive(n, steps, seed, scale=1.0, inf_share=0.0, partner_share=0.4, arrays=N
         if not np.isfinite(times).any():
             assert h == -1
             return c, now
-        i, t = c["heap_id"][h], c["heap_key"][h]
+        i, t = c["run_id"][h], c["run_key"][h]
         assert t == times[i] == times.min() and t >= now
         now = t
         if rng.random() < partner_share:
@@ -81,7 +81,7 @@ def test_a_nan_time_comes_first():
     h = cal_first(*arrays)
     cal_push(7, np.nan, *arrays)  # the loop must meet it at once, to stop with its error
     h = cal_first(*arrays)
-    assert c["heap_id"][h] == 7 and np.isnan(c["heap_key"][h])
+    assert c["run_id"][h] == 7 and np.isnan(c["run_key"][h])
 
 
 def test_stale_entries_never_fill_the_calendar():
@@ -92,7 +92,7 @@ def test_stale_entries_never_fill_the_calendar():
     c, arrays = _calendar(rng.exponential(1.0, n))
     for _ in range(200000):
         h = cal_first(*arrays)
-        i, t = c["heap_id"][h], c["heap_key"][h]
+        i, t = c["run_id"][h], c["run_key"][h]
         assert t == c["event_t"].min()
         for j in rng.integers(n, size=3):
             if j != i:

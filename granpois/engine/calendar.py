@@ -3,7 +3,7 @@
 Every particle has one next-event time, `event_t[i]` (inf if none). Time is cut into buckets of
 width `delta` from `t0` (bucket k holds [t0 + k delta, t0 + (k + 1) delta), the bounds computed the
 same way everywhere, so a time's bucket is exact). Events of the current bucket `cur` (and any
-earlier) are kept sorted in the run `heap_key[HEAD:SIZE]`, `heap_id[...]`: ~`BUCKET_EVENTS` entries,
+earlier) are kept sorted in the run `run_key[HEAD:SIZE]`, `run_id[...]`: ~`BUCKET_EVENTS` entries,
 in L1, so taking the first event is an index step and the next ones are known exactly (the loop
 prefetches their rows). Later events are appended to one of `nb` cyclic buckets, or to the overflow
 bucket beyond `cur + nb`. When the run is used up, the next bucket is sorted into it.
@@ -21,8 +21,8 @@ rescheduled twice into one bucket has two equal entries, and the second is stale
 has been processed. Buckets are chains of 64-byte chunks of `CHUNK_IDS` ids, taken from a free list;
 when chunks or run space run short, the calendar is rebuilt from `event_t`.
 
-Interface: `cal_first` (returns the run's head h: the earliest event is particle `heap_id[h]` at
-`heap_key[h]`), `cal_reschedule_top(i, t)` for the particle at the head, `cal_push(i, t)` for any
+Interface: `cal_first` (returns the run's head h: the earliest event is particle `run_id[h]` at
+`run_key[h]`), `cal_reschedule_top(i, t)` for the particle at the head, `cal_push(i, t)` for any
 other, `cal_build`, `new_calendar`. The width adapts: after `ADAPT_EVERY` buckets (or that many
 buckets' worth of events) the events per bucket are counted and, if off by more than 4x, the
 calendar is rebuilt with a new width. Events come in the order of their times whatever the width
@@ -133,12 +133,12 @@ def _append(bucket, chunk, cal, slot, i):
 
 
 @inlined
-def _place(i, t, k, heap_key, heap_id, bucket, chunk, cal):
+def _place(i, t, k, run_key, run_id, bucket, chunk, cal):
     """File particle i's entry (time t, bucket k) in the run, a bucket or the overflow."""
     nb = bucket.shape[0] - 1
     cur = cal[CUR]
     if k <= cur:
-        _run_insert(heap_key, heap_id, cal, t, i)
+        _run_insert(run_key, run_id, cal, t, i)
     elif k - cur < nb:
         _append(bucket, chunk, cal, k & (nb - 1), i)
         cal[NBUCKETED] += 1
@@ -148,22 +148,22 @@ def _place(i, t, k, heap_key, heap_id, bucket, chunk, cal):
 
 
 @inlined
-def cal_push(i, t, heap_key, heap_id, event_t, bucket, chunk, cal, cal_t):
+def cal_push(i, t, run_key, run_id, event_t, bucket, chunk, cal, cal_t):
     """Set particle i's next event to time t (its old entry, wherever it is, goes stale)."""
     event_t[i] = t
-    _place(i, t, bucket_of(t, cal_t), heap_key, heap_id, bucket, chunk, cal)
+    _place(i, t, bucket_of(t, cal_t), run_key, run_id, bucket, chunk, cal)
 
 
 @inlined
-def cal_reschedule_top(i, t, heap_key, heap_id, event_t, bucket, chunk, cal, cal_t):
+def cal_reschedule_top(i, t, run_key, run_id, event_t, bucket, chunk, cal, cal_t):
     """Set the next event of particle i, whose entry is the run's head, to time t."""
-    if heap_id[cal[HEAD]] != i:  # only if another event came in before this one (a NaN time)
-        cal_push(i, t, heap_key, heap_id, event_t, bucket, chunk, cal, cal_t)
+    if run_id[cal[HEAD]] != i:  # only if another event came in before this one (a NaN time)
+        cal_push(i, t, run_key, run_id, event_t, bucket, chunk, cal, cal_t)
         return
     event_t[i] = t
     cal[POPS] += 1
     cal[HEAD] += 1
-    _place(i, t, bucket_of(t, cal_t), heap_key, heap_id, bucket, chunk, cal)
+    _place(i, t, bucket_of(t, cal_t), run_key, run_id, bucket, chunk, cal)
 
 
 @kernel
@@ -177,7 +177,7 @@ def _free_chain(c, chunk, cal):
 
 
 @kernel
-def _redistribute(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t):
+def _redistribute(run_key, run_id, event_t, bucket, chunk, cal, cal_t):
     """Move the overflow's entries that now fall within the buckets' reach into them (or the run)."""
     nb = bucket.shape[0] - 1
     c, m = bucket[nb, 0], bucket[nb, 1]
@@ -191,13 +191,13 @@ def _redistribute(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t):
         for q in range(f):
             i = chunk[c, q]
             t = event_t[i]
-            _place(i, t, bucket_of(t, cal_t), heap_key, heap_id, bucket, chunk, cal)
+            _place(i, t, bucket_of(t, cal_t), run_key, run_id, bucket, chunk, cal)
         c, f = chunk[c, CHUNK_IDS], CHUNK_IDS
     _free_chain(first, chunk, cal)
 
 
 @kernel
-def _transfer(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t):
+def _transfer(run_key, run_id, event_t, bucket, chunk, cal, cal_t):
     """Move the valid entries of bucket cal[CUR] into the run and sort it; free its chunks. False if
     the run could overflow (then nothing is moved)."""
     nb = bucket.shape[0] - 1
@@ -206,7 +206,7 @@ def _transfer(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t):
     c, m = bucket[slot, 0], bucket[slot, 1]
     if c < 0:
         return True
-    if cal[SIZE] + m + 4 > heap_key.shape[0]:
+    if cal[SIZE] + m + 4 > run_key.shape[0]:
         return False
     f = _head_fill(m)
     bucket[slot, 0], bucket[slot, 1] = -1, 0
@@ -223,16 +223,16 @@ def _transfer(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t):
             i = chunk[c, q]
             t = event_t[i]
             if lo <= t < hi:  # else stale: i was rescheduled elsewhere
-                heap_key[cal[SIZE]], heap_id[cal[SIZE]] = t, i
+                run_key[cal[SIZE]], run_id[cal[SIZE]] = t, i
                 cal[SIZE] += 1
         c, f = nxt, CHUNK_IDS
     _free_chain(first, chunk, cal)
-    _sort_run(heap_key, heap_id, cal[HEAD], cal[SIZE])
+    _sort_run(run_key, run_id, cal[HEAD], cal[SIZE])
     return True
 
 
 @kernel
-def _rebuild(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t, delta):
+def _rebuild(run_key, run_id, event_t, bucket, chunk, cal, cal_t, delta):
     """Empty everything and file every particle's time again, with buckets of width delta from the
     earliest time."""
     n = event_t.shape[0]
@@ -256,11 +256,11 @@ def _rebuild(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t, delta):
         t = event_t[i]
         k = bucket_of(t, cal_t)
         if k <= 0:  # the run is sorted once, below
-            heap_key[cal[SIZE]], heap_id[cal[SIZE]] = t, i
+            run_key[cal[SIZE]], run_id[cal[SIZE]] = t, i
             cal[SIZE] += 1
         else:
-            _place(i, t, k, heap_key, heap_id, bucket, chunk, cal)
-    _sort_run(heap_key, heap_id, 0, cal[SIZE])
+            _place(i, t, k, run_key, run_id, bucket, chunk, cal)
+    _sort_run(run_key, run_id, 0, cal[SIZE])
 
 
 @kernel
@@ -275,7 +275,7 @@ def _adapted_width(cal, cal_t):
 
 
 @kernel
-def _next_bucket(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t):
+def _next_bucket(run_key, run_id, event_t, bucket, chunk, cal, cal_t):
     """With the run used up: sort the next bucket into it. False if no event is left anywhere."""
     nb = bucket.shape[0] - 1
     was = cal[CUR]
@@ -283,61 +283,61 @@ def _next_bucket(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t):
         if cal[OVMIN] == FAR:
             return False  # only infinite times are left
         if cal[OVMIN] == FAR - 1:  # times beyond the buckets' numbering: start them afresh
-            _rebuild(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t, cal_t[DELTA])
+            _rebuild(run_key, run_id, event_t, bucket, chunk, cal, cal_t, cal_t[DELTA])
             return True
         cal[CUR] = max(cal[CUR], cal[OVMIN] - 1)
     cal[CUR] += 1
     cal[ADVANCES] += cal[CUR] - was  # buckets passed, for the width's check
     if cal[OVMIN] - cal[CUR] < nb // 2:
         m = bucket[nb, 1]  # each entry may go into the run, or open a chunk in a bucket: room for all, or afresh
-        if cal[NFREE] < min(m, nb) + m // CHUNK_IDS + 4 or cal[SIZE] + m + 4 > heap_key.shape[0]:
-            _rebuild(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t, cal_t[DELTA])
+        if cal[NFREE] < min(m, nb) + m // CHUNK_IDS + 4 or cal[SIZE] + m + 4 > run_key.shape[0]:
+            _rebuild(run_key, run_id, event_t, bucket, chunk, cal, cal_t, cal_t[DELTA])
             return True
-        _redistribute(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t)
-    if not _transfer(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t):
+        _redistribute(run_key, run_id, event_t, bucket, chunk, cal, cal_t)
+    if not _transfer(run_key, run_id, event_t, bucket, chunk, cal, cal_t):
         cal[CUR] -= 1  # too many for the run: narrower buckets
-        _rebuild(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t, cal_t[DELTA] / 16)
+        _rebuild(run_key, run_id, event_t, bucket, chunk, cal, cal_t, cal_t[DELTA] / 16)
         return True
     if cal[ADVANCES] >= ADAPT_EVERY or cal[POPS] >= ADAPT_EVERY * BUCKET_EVENTS:
         width = _adapted_width(cal, cal_t)
         if width > 0.0:
-            _rebuild(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t, width)
+            _rebuild(run_key, run_id, event_t, bucket, chunk, cal, cal_t, width)
     return True
 
 
 @inlined
-def cal_first(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t):
+def cal_first(run_key, run_id, event_t, bucket, chunk, cal, cal_t):
     """Make the run's head the earliest event and return its index (-1: there is none). Inlined: the
     head is most often valid, and as a call the seven arrays' fields were copied each time."""
     h = cal[HEAD]
-    if h < cal[SIZE] and heap_key[h] == event_t[heap_id[h]] and cal[NFREE] >= 4 and cal[SIZE] + 4 <= heap_key.shape[0]:
+    if h < cal[SIZE] and run_key[h] == event_t[run_id[h]] and cal[NFREE] >= 4 and cal[SIZE] + 4 <= run_key.shape[0]:
         return h
-    return _settle(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t)
+    return _settle(run_key, run_id, event_t, bucket, chunk, cal, cal_t)
 
 
 @kernel
-def _settle(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t):
+def _settle(run_key, run_id, event_t, bucket, chunk, cal, cal_t):
     """`cal_first` past its fast path: drops stale entries, moves buckets in, and compacts the
     calendar when its chunks or run space run short (two entries per event at most are added
     before the next call)."""
     if cal[NFREE] < 4:
-        _rebuild(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t, cal_t[DELTA])
-    if cal[SIZE] + 4 > heap_key.shape[0]:
-        _rebuild(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t, cal_t[DELTA] / 16)
+        _rebuild(run_key, run_id, event_t, bucket, chunk, cal, cal_t, cal_t[DELTA])
+    if cal[SIZE] + 4 > run_key.shape[0]:
+        _rebuild(run_key, run_id, event_t, bucket, chunk, cal, cal_t, cal_t[DELTA] / 16)
     while True:
         h = cal[HEAD]
         if h < cal[SIZE]:
-            if heap_key[h] == event_t[heap_id[h]] or heap_key[h] != heap_key[h]:
+            if run_key[h] == event_t[run_id[h]] or run_key[h] != run_key[h]:
                 return h
             cal[HEAD] = h + 1
         else:
             cal[HEAD], cal[SIZE] = 0, 0
-            if not _next_bucket(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t):
+            if not _next_bucket(run_key, run_id, event_t, bucket, chunk, cal, cal_t):
                 return -1
 
 
 @kernel
-def cal_build(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t):
+def cal_build(run_key, run_id, event_t, bucket, chunk, cal, cal_t):
     """File every particle's event_t afresh; the width is kept, or on a first build chosen for
     BUCKET_EVENTS events per bucket (each particle has about one event per mean time ahead)."""
     width = cal_t[DELTA]
@@ -353,8 +353,8 @@ def cal_build(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t):
                 total += event_t[i] - t0
                 finite += 1
         width = BUCKET_EVENTS * total / finite / n if finite > 0 and total > 0.0 else 1.0
-    _rebuild(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t, width)
-    cal_first(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t)
+    _rebuild(run_key, run_id, event_t, bucket, chunk, cal, cal_t, width)
+    cal_first(run_key, run_id, event_t, bucket, chunk, cal, cal_t)
 
 
 def calendar_sizes(n: int) -> tuple[int, int, int]:
@@ -371,7 +371,7 @@ def calendar_sizes(n: int) -> tuple[int, int, int]:
 def new_calendar(n: int) -> dict[str, np.ndarray]:
     """Empty calendar arrays for n particles (cal_build fills them)."""
     cap, nb, nchunks = calendar_sizes(n)
-    return dict(heap_key=np.full(cap, INF), heap_id=np.zeros(cap, dtype=np.int64), event_t=np.full(n, INF),
+    return dict(run_key=np.full(cap, INF), run_id=np.zeros(cap, dtype=np.int64), event_t=np.full(n, INF),
                 bucket=np.full((nb + 1, 2), -1, dtype=np.int32),
                 chunk=np.full((nchunks, CHUNK_IDS + 1), -1, dtype=np.int32), cal=np.zeros(NCAL, dtype=np.int64),
                 cal_t=np.zeros(NCAL_T, dtype=np.float64))

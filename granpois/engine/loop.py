@@ -28,12 +28,12 @@ from .reorder import reorder
 
 @njit(cache=True)
 def predict_all(P, ev, cand_t, ncoll, cellc, chead, cnext, box, ncell, cellw, walls, wrap_cell, wrap_shift, dim,
-                params, heap_key, heap_id, event_t, bucket, chunk, cal, cal_t, t):
+                params, run_key, run_id, event_t, bucket, chunk, cal, cal_t, t):
     """Predict every particle's next event at time t and build the calendar."""
     for i in range(P.shape[0]):
         event_t[i] = predict(i, t, P, ev, cand_t, ncoll, cellc, chead, cnext, box, ncell, cellw, walls, wrap_cell,
                            wrap_shift, dim, params[P_G], -1)
-    cal_build(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t)
+    cal_build(run_key, run_id, event_t, bucket, chunk, cal, cal_t)
 
 
 @kernel
@@ -57,13 +57,13 @@ def _cross(i, code, t, P, image, cellc, chead, cnext, cprev, box, ncell, walls, 
 
 
 @inlined
-def _prefetch_next(h, P, ev, cand_t, cellc, cnext, cprev, heap_id, event_t):
+def _prefetch_next(h, P, ev, cand_t, cellc, cnext, cprev, run_id, event_t):
     """Start loading what the next two events will read of their particles: the calendar's run is
     sorted, so they are its entries after the head h unless this event's new times come first.
     (With the binary heap it was the root's two children: 1.16-1.21x at N = 1e6, 1.06-1.13x at
     N = 125000, 3D, nu = 0.15, with the calendar and partner prefetches; N = 4000: 1.0x.)"""
     for c in (h + 1, h + 2):
-        k = heap_id[c]
+        k = run_id[c]
         prefetch(P, k)
         prefetch(ev, k)
         prefetch(cellc, k)
@@ -107,30 +107,30 @@ def _log(log, counts, t, kind, i, j):
         counts[C_LOG] = k + 1
 
 
-def advance(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, heap_key, heap_id, event_t, bucket, chunk,
+def advance(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, run_key, run_id, event_t, bucket, chunk,
             cal, cal_t, pid, box, ncell, cellw, walls, wrap_cell, wrap_shift, dim, params, acc, counts, info, log,
             t_stop, max_events, max_pairs):
     """Process events in time order up to t_stop / max_events / max_pairs pair collisions in total."""
     done = 0
     while True:
-        status, n = run_events(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, heap_key, heap_id,
+        status, n = run_events(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, run_key, run_id,
                                event_t, bucket, chunk, cal, cal_t, pid, box, ncell, cellw, walls, wrap_cell,
                                wrap_shift, dim, params, acc, counts, info, log, t_stop, max_events - done, max_pairs)
         done += n
         if status == ST_FRAME:
             if frame_check(P, acc[A_TNOW], params, acc, counts, box, cellw):
                 predict_all(P, ev, cand_t, ncoll, cellc, chead, cnext, box, ncell, cellw, walls, wrap_cell, wrap_shift,
-                            dim, params, heap_key, heap_id, event_t, bucket, chunk, cal, cal_t, acc[A_TNOW])
+                            dim, params, run_key, run_id, event_t, bucket, chunk, cal, cal_t, acc[A_TNOW])
         elif status == ST_REORDER:
             reorder(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, event_t, pid, ncell)
-            cal_build(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t)  # the ids have changed
+            cal_build(run_key, run_id, event_t, bucket, chunk, cal, cal_t)  # the ids have changed
             counts[C_SORT_AT] = counts[C_EVENTS] + int(params[P_SORT_EVERY])
         else:
             return status, done
 
 
 @kernel
-def run_events(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, heap_key, heap_id, event_t, bucket,
+def run_events(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, run_key, run_id, event_t, bucket,
                chunk, cal, cal_t, pid, box, ncell, cellw, walls, wrap_cell, wrap_shift, dim, params, acc, counts, info,
                log, t_stop, max_events, max_pairs):
     """The event loop of `advance`; also stops with ST_REORDER when the particles are due for renumbering
@@ -145,10 +145,10 @@ def run_events(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, h
             return ST_REORDER, n
         if frame_every > 0 and counts[C_EVENTS] >= counts[C_FRAME_AT]:
             return ST_FRAME, n
-        h = cal_first(heap_key, heap_id, event_t, bucket, chunk, cal, cal_t)
-        t = heap_key[h] if h >= 0 else math.inf
-        i = heap_id[max(h, 0)]
-        _prefetch_next(h, P, ev, cand_t, cellc, cnext, cprev, heap_id, event_t)
+        h = cal_first(run_key, run_id, event_t, bucket, chunk, cal, cal_t)
+        t = run_key[h] if h >= 0 else math.inf
+        i = run_id[max(h, 0)]
+        _prefetch_next(h, P, ev, cand_t, cellc, cnext, cprev, run_id, event_t)
         if t > t_stop:
             acc[A_TNOW] = t_stop
             return ST_REACHED, n
@@ -178,7 +178,7 @@ def run_events(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, h
                     _log(log, counts, t, PAIR, pid[i], pid[j])
                 tj = predict(j, t, P, ev, cand_t, ncoll, cellc, chead, cnext, box, ncell, cellw, walls, wrap_cell,
                              wrap_shift, dim, g, -1)
-                cal_push(j, tj, heap_key, heap_id, event_t, bucket, chunk, cal, cal_t)
+                cal_push(j, tj, run_key, run_id, event_t, bucket, chunk, cal, cal_t)
         elif kind == WALL:
             status = collide_wall(i, j, t, P, ncoll, rapid, box, walls, dim, params, acc, counts, info)
             if status > 0:
@@ -191,10 +191,10 @@ def run_events(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, h
             counts[C_CROSS] += 1
             layer = j  # only the cells the crossing brought into i's neighbourhood need a scan
         if ahead:  # the next event is the calendar's smaller child unless this one's new times undercut it
-            _prefetch_ahead(heap_id[h + 1], P, ev, ncoll, cellc, chead, ncell, event_t)
+            _prefetch_ahead(run_id[h + 1], P, ev, ncoll, cellc, chead, ncell, event_t)
         ti = predict(i, t, P, ev, cand_t, ncoll, cellc, chead, cnext, box, ncell, cellw, walls, wrap_cell, wrap_shift,
                      dim, g, layer)
-        cal_reschedule_top(i, ti, heap_key, heap_id, event_t, bucket, chunk, cal, cal_t)
+        cal_reschedule_top(i, ti, run_key, run_id, event_t, bucket, chunk, cal, cal_t)
         if collided and counts[C_PAIR] >= max_pairs:
             return ST_COLLISION_LIMIT, n
     return ST_MAX_EVENTS, n

@@ -80,7 +80,7 @@ def _upgrade_v3(arrays: dict) -> None:
     del arrays["heap_pos"]
     calendar = new_calendar(len(heap_key))
     calendar["event_t"][heap_id] = heap_key
-    cal_build(*(calendar[name] for name in ("heap_key", "heap_id", "event_t", "bucket", "chunk", "cal", "cal_t")))
+    cal_build(*(calendar[name] for name in CALENDAR))
     arrays.update(calendar)
 
 
