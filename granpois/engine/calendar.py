@@ -294,8 +294,7 @@ def _next_bucket(run_key, run_id, event_t, bucket, chunk, cal, cal_t):
             _rebuild(run_key, run_id, event_t, bucket, chunk, cal, cal_t, cal_t[DELTA])
             return True
         _redistribute(run_key, run_id, event_t, bucket, chunk, cal, cal_t)
-    if not _transfer(run_key, run_id, event_t, bucket, chunk, cal, cal_t):
-        cal[CUR] -= 1  # too many for the run: narrower buckets
+    if not _transfer(run_key, run_id, event_t, bucket, chunk, cal, cal_t):  # too many for the run: narrower
         _rebuild(run_key, run_id, event_t, bucket, chunk, cal, cal_t, cal_t[DELTA] / 16)
         return True
     if cal[ADVANCES] >= ADAPT_EVERY or cal[POPS] >= ADAPT_EVERY * BUCKET_EVENTS:
@@ -354,7 +353,6 @@ def cal_build(run_key, run_id, event_t, bucket, chunk, cal, cal_t):
                 finite += 1
         width = BUCKET_EVENTS * total / finite / n if finite > 0 and total > 0.0 else 1.0
     _rebuild(run_key, run_id, event_t, bucket, chunk, cal, cal_t, width)
-    cal_first(run_key, run_id, event_t, bucket, chunk, cal, cal_t)
 
 
 def calendar_sizes(n: int) -> tuple[int, int, int]:
