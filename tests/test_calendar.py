@@ -8,7 +8,7 @@ infinite and repeated times, and however often buckets, the overflow and rebuild
 import numpy as np
 import pytest
 
-from granpois.engine.calendar import (BUCKET_EVENTS, DELTA, bucket_of, cal_build, cal_first, cal_push,
+from granpois.engine.calendar import (BUCKET_EVENTS, DELTA, NFREE, SIZE, bucket_of, cal_build, cal_first, cal_push,
                                       cal_reschedule_top, new_calendar)
 from granpois.state import CALENDAR
 
@@ -78,7 +78,6 @@ def test_bucket_bounds_are_exact():
 
 def test_a_nan_time_comes_first():
     c, arrays = _calendar(np.linspace(1.0, 2.0, 50))
-    h = cal_first(*arrays)
     cal_push(7, np.nan, *arrays)  # the loop must meet it at once, to stop with its error
     h = cal_first(*arrays)
     assert c["run_id"][h] == 7 and np.isnan(c["run_key"][h])
@@ -94,6 +93,8 @@ def test_stale_entries_never_fill_the_calendar():
         h = cal_first(*arrays)
         i, t = c["run_id"][h], c["run_key"][h]
         assert t == c["event_t"].min()
+        # (numba does not check bounds: a pool or run overrun would show here first)
+        assert c["cal"][NFREE] >= 0 and c["cal"][SIZE] <= len(c["run_key"])
         for j in rng.integers(n, size=3):
             if j != i:
                 cal_push(int(j), t + rng.exponential(1.0), *arrays)

@@ -190,7 +190,7 @@ def run_events(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, r
             _cross(i, j, t, P, image, cellc, chead, cnext, cprev, box, ncell, walls, g, acc)
             counts[C_CROSS] += 1
             layer = j  # only the cells the crossing brought into i's neighbourhood need a scan
-        if ahead:  # the next event is the calendar's smaller child unless this one's new times undercut it
+        if ahead:  # the next event is the run's next entry unless this one's new times undercut it
             _prefetch_ahead(run_id[h + 1], P, ev, ncoll, cellc, chead, ncell, event_t)
         ti = predict(i, t, P, ev, cand_t, ncoll, cellc, chead, cnext, box, ncell, cellw, walls, wrap_cell, wrap_shift,
                      dim, g, layer)
