@@ -1,9 +1,11 @@
-"""The three ways of scanning an interior cell block (predict.py) give the same answer, bit for bit.
+"""The ways of scanning an interior cell block (predict.py) give the same answer, bit for bit.
 
 `_scan_interior` walks the cell lists and computes each pair time as it goes (DIRECT, 2D in cache);
 or it first collects the block's particles in batches of SCAN_BATCH, each cell's head without a
 branch, and then computes (GATHER, 3D in cache), or collects them with a branch per cell, starting
-the load of each one's row as it is found (PREFETCH, from predict.BEYOND_CACHE_N particles). The
+the load of each one's row as it is found (PREFETCH, from predict.BEYOND_CACHE_N particles); a
+collected batch is merged one by one or, wide (3D), its pair times computed in one vectorised loop
+(`_merge_batch`) before the merge. The
 brute-force tests run systems too small for the prefetching scan, and 3D ones too sparse to fill a
 batch, so the modes are checked here against each other: same two earliest times and partners, for
 full blocks and for the layers a crossing scans, on coarse cells (side 2) whose blocks hold ~100
@@ -29,11 +31,15 @@ def _all_scans(i, t, P, cellc, chead, cnext, ncell, g, layer):
         o = 2 if layer & 1 else 0
         lo[layer >> 1], hi[layer >> 1] = o, o
     direct = _scan_interior(i, t, x, y, z, vx, vy, vz, P, corner, chead, cnext, n0, n1, lo[0], hi[0], lo[1], hi[1],
-                            lo[2], hi[2], g, predict.DIRECT)
-    gathered = _scan_interior(i, t, x, y, z, vx, vy, vz, P, corner, chead, cnext, n0, n1, lo[0], hi[0], lo[1], hi[1],
-                              lo[2], hi[2], g, predict.GATHER)
-    prefetched = _scan_interior(i, t, x, y, z, vx, vy, vz, P, corner, chead, cnext, n0, n1, lo[0], hi[0], lo[1],
-                                hi[1], lo[2], hi[2], g, predict.PREFETCH)
+                            lo[2], hi[2], g, predict.DIRECT, False)
+    gathered = (_scan_interior(i, t, x, y, z, vx, vy, vz, P, corner, chead, cnext, n0, n1, lo[0], hi[0], lo[1], hi[1],
+                               lo[2], hi[2], g, predict.GATHER, False),
+                _scan_interior(i, t, x, y, z, vx, vy, vz, P, corner, chead, cnext, n0, n1, lo[0], hi[0], lo[1], hi[1],
+                               lo[2], hi[2], g, predict.GATHER, True))
+    prefetched = (_scan_interior(i, t, x, y, z, vx, vy, vz, P, corner, chead, cnext, n0, n1, lo[0], hi[0], lo[1],
+                                 hi[1], lo[2], hi[2], g, predict.PREFETCH, False),
+                  _scan_interior(i, t, x, y, z, vx, vy, vz, P, corner, chead, cnext, n0, n1, lo[0], hi[0], lo[1],
+                                 hi[1], lo[2], hi[2], g, predict.PREFETCH, True))
     return direct, gathered, prefetched
 
 
@@ -48,6 +54,6 @@ def test_gathered_scans_equal_the_direct_scan_across_batches():
     for i in interior:
         for layer in [-1, 0, 1, 2, 3, 4, 5]:
             direct, gathered, prefetched = _all_scans(i, s.t, s.P, s.cellc, s.chead, s.cnext, s.ncell, 0.0, layer)
-            assert direct == gathered == prefetched, (i, layer)
+            assert gathered == prefetched == (direct, direct), (i, layer)
             found += np.isfinite(direct[0]) + np.isfinite(direct[2])
     assert found > 2 * len(interior)  # scans find collisions (~4.6 of 14 per particle): equality means something

@@ -50,22 +50,30 @@ def prefetch(typingctx, array, row):
     return types.void(array, row), codegen
 
 
-@intrinsic
-def stack_ints(typingctx, size):
-    """A 1D int64 array of `size` (a literal) elements on the stack of the function it is inlined
-    into: scratch space for a kernel, which may not allocate. Its contents start undefined; it lives
-    as long as that function's frame (the space is reserved in its entry block)."""
-    if not isinstance(size, types.IntegerLiteral):
-        return None
-    n = size.literal_value
-    arrayty = types.Array(types.int64, 1, "C")
+def _stack_array(dtype, lltype):
+    """An intrinsic making a 1D `dtype` array of `size` (a literal) elements on the stack of the
+    function it is inlined into: scratch space for a kernel, which may not allocate. Its contents
+    start undefined; it lives as long as that function's frame (the space is reserved in its entry
+    block)."""
 
-    def codegen(context, builder, signature, args):
-        data = cgutils.alloca_once(builder, ir.IntType(64), size=n)
-        ary = context.make_array(arrayty)(context, builder)
-        intp = lambda v: context.get_constant(types.intp, v)  # noqa: E731
-        context.populate_array(ary, data=data, shape=cgutils.pack_array(builder, [intp(n)]),
-                               strides=cgutils.pack_array(builder, [intp(8)]), itemsize=intp(8), meminfo=None)
-        return ary._getvalue()
+    def stack_array(typingctx, size):
+        if not isinstance(size, types.IntegerLiteral):
+            return None
+        n = size.literal_value
+        arrayty = types.Array(dtype, 1, "C")
 
-    return arrayty(size), codegen
+        def codegen(context, builder, signature, args):
+            data = cgutils.alloca_once(builder, lltype, size=n)
+            ary = context.make_array(arrayty)(context, builder)
+            intp = lambda v: context.get_constant(types.intp, v)  # noqa: E731
+            context.populate_array(ary, data=data, shape=cgutils.pack_array(builder, [intp(n)]),
+                                   strides=cgutils.pack_array(builder, [intp(8)]), itemsize=intp(8), meminfo=None)
+            return ary._getvalue()
+
+        return arrayty(size), codegen
+
+    return intrinsic(stack_array)
+
+
+stack_ints = _stack_array(types.int64, ir.IntType(64))
+stack_floats = _stack_array(types.float64, ir.DoubleType())

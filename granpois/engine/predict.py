@@ -9,11 +9,12 @@ import math
 
 from .codes import (CROSS, EV_C2PARTNER, EV_C2PCOUNT, EV_CPARTNER, EV_CPCOUNT, EV_KIND, EV_PARTNER, EV_PCOUNT, NONE,
                     PAIR, STALE, TLOC, VX, VY, VZ, WALL, X, Y, Z)
-from .jit import inlined, kernel, prefetch, stack_ints
+from .jit import inlined, kernel, prefetch, stack_floats, stack_ints
 from .roots import linear_crossing, pair_time, parabolic_crossing, wall_time
 
 INF = math.inf
 SCAN_BATCH = 64  # neighbours collected before their pair times are computed (stack space: 8 bytes each)
+REL_SIZE = 6 * SCAN_BATCH  # their relative positions and velocities (see _earliest_of)
 # from here on the state outgrows the caches: the prefetching scan (0.99x at N = 20000, 1.01x at
 # 40000, 3D, back to back) and the loop's prefetch one event ahead (loop._prefetch_ahead)
 BEYOND_CACHE_N = 32768
@@ -95,7 +96,7 @@ def _scan(i, t, x, y, z, vx, vy, vz, P, cellc, chead, cnext, ncell, wrap_cell, w
     if 0 < c0 < n0 - 1 and 0 < c1 < n1 - 1 and (dim == 2 or 0 < c2 < ncell[2] - 1):
         corner = c0 - 1 + n0 * (c1 - 1 + n1 * (c2 - 1))
         return _scan_interior(i, t, x, y, z, vx, vy, vz, P, corner, chead, cnext, n0, n1, lo0, hi0, lo1, hi1, lo2,
-                              hi2, g, _scan_mode(P.shape[0], dim))
+                              hi2, g, _scan_mode(P.shape[0], dim), dim == 3)
     best, partner, second, partner2 = INF, -1, INF, -1
     for oz in range(lo2, hi2 + 1):
         cz = wrap_cell[2, c2 + oz]
@@ -121,7 +122,7 @@ def _scan(i, t, x, y, z, vx, vy, vz, P, cellc, chead, cnext, ncell, wrap_cell, w
 
 @inlined
 def _scan_interior(i, t, x, y, z, vx, vy, vz, P, corner, chead, cnext, n0, n1, lo0, hi0, lo1, hi1, lo2, hi2, g,
-                   mode):
+                   mode, wide):
     """`_scan` for a cell away from the box's faces: the neighbour cells by plain index arithmetic
     from the block's lowest cell `corner`, no image shifts. One dependent load less per cell than
     the tables: the scan alone 1.1x faster at N = 4000 and 1.25x at N = 125000 (3D, nu = 0.15).
@@ -160,39 +161,71 @@ def _scan_interior(i, t, x, y, z, vx, vy, vz, P, corner, chead, cnext, n0, n1, l
                         if k != i:
                             prefetch(P, k)
                             m, best, partner, second, partner2 = _collect(k, 1, t, x, y, z, vx, vy, vz, P, found, m,
-                                                                          best, partner, second, partner2, g)
+                                                                          wide, best, partner, second, partner2, g)
                         k = cnext[k]
                     continue
                 # GATHER: the head without a branch, collected always and kept if a particle other than i
                 m, best, partner, second, partner2 = _collect(max(k, 0), (k >= 0) & (k != i), t, x, y, z, vx, vy, vz,
-                                                              P, found, m, best, partner, second, partner2, g)
+                                                              P, found, m, wide, best, partner, second, partner2, g)
                 nxt = cnext[max(k, 0)]
                 k = nxt if k >= 0 else -1
                 while k >= 0:  # a second member (rare in 3D): this branch is mostly not taken
-                    m, best, partner, second, partner2 = _collect(k, k != i, t, x, y, z, vx, vy, vz, P, found, m, best,
-                                                                  partner, second, partner2, g)
+                    m, best, partner, second, partner2 = _collect(k, k != i, t, x, y, z, vx, vy, vz, P, found, m, wide,
+                                                                  best, partner, second, partner2, g)
                     k = cnext[k]
-    return _earliest_of(t, x, y, z, vx, vy, vz, P, found, m, best, partner, second, partner2, g)
+    return _earliest_of(t, x, y, z, vx, vy, vz, P, found, m, wide, best, partner, second, partner2, g)
 
 
 @inlined
-def _collect(k, keep, t, x, y, z, vx, vy, vz, P, found, m, best, partner, second, partner2, g):
+def _collect(k, keep, t, x, y, z, vx, vy, vz, P, found, m, wide, best, partner, second, partner2, g):
     """Put k into the batch found[m] (counted only if keep); a full batch is merged and emptied."""
     found[m] = k
     m += keep
     if m == SCAN_BATCH:
-        best, partner, second, partner2 = _earliest_of(t, x, y, z, vx, vy, vz, P, found, m, best, partner, second,
-                                                       partner2, g)
+        best, partner, second, partner2 = _earliest_of(t, x, y, z, vx, vy, vz, P, found, m, wide, best, partner,
+                                                       second, partner2, g)
         m = 0
     return m, best, partner, second, partner2
 
 
 @inlined
-def _earliest_of(t, x, y, z, vx, vy, vz, P, found, m, best, partner, second, partner2, g):
-    """Merge the pair collisions with found[:m] into the two earliest so far."""
+def _earliest_of(t, x, y, z, vx, vy, vz, P, found, m, wide, best, partner, second, partner2, g):
+    """Merge the pair collisions with found[:m] into the two earliest so far, in the order found.
+
+    wide (3D, where a full scan finds ~8 neighbours at nu = 0.15 and ~21 at 0.40): their states
+    relative to i are first copied into columns (the gather), then all pair times are computed in
+    one loop without branches, which LLVM vectorises (4 lanes of sqrt and division at once, the
+    batch padded with pairs that miss), and merged last. The times are the same as one by one
+    (IEEE sqrt and division are exact in every lane), so the trajectory is. Back to back, fixed
+    events: 1.06-1.07x at nu = 0.40 (N = 4000 and 125000) and on the thesis plates at t = 225,
+    1.0x at nu = 0.15; a full prediction alone 1.17x at nu = 0.40 in cache. In 2D (~2 neighbours
+    per scan) the plain loop: there the batch was 0.9x at N = 1e6."""
+    if not wide or m < 8:
+        for q in range(m):
+            best, partner, second, partner2 = _consider(found[q], t, x, y, z, vx, vy, vz, 0.0, 0.0, 0.0, P, g,
+                                                        best, partner, second, partner2)
+        return best, partner, second, partner2
+    return _merge_batch(t, x, y, z, vx, vy, vz, P, found, m, best, partner, second, partner2, g)
+
+
+@kernel
+def _merge_batch(t, x, y, z, vx, vy, vz, P, found, m, best, partner, second, partner2, g):
+    """The wide branch of `_earliest_of`: a call, not inlined, to keep the scans' own code small."""
+    b = SCAN_BATCH
+    rel = stack_floats(REL_SIZE)  # one row of SCAN_BATCH per component: x, y, z, vx, vy, vz
     for q in range(m):
-        best, partner, second, partner2 = _consider(found[q], t, x, y, z, vx, vy, vz, 0.0, 0.0, 0.0, P, g,
-                                                    best, partner, second, partner2)
+        xk, yk, zk, vxk, vyk, vzk = state_at(P, found[q], t, g)
+        rel[q], rel[q + b], rel[q + 2 * b] = x - xk, y - yk, z - zk
+        rel[q + 3 * b], rel[q + 4 * b], rel[q + 5 * b] = vx - vxk, vy - vyk, vz - vzk
+    padded = (m + 7) & ~7  # whole vectors of the unrolled loop; a pair 2 apart at rest never collides
+    for q in range(m, padded):
+        rel[q], rel[q + b], rel[q + 2 * b], rel[q + 3 * b], rel[q + 4 * b], rel[q + 5 * b] = 2.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    tk = stack_floats(SCAN_BATCH)
+    for q in range(padded):
+        tk[q] = t + pair_time(rel[q], rel[q + b], rel[q + 2 * b], rel[q + 3 * b], rel[q + 4 * b], rel[q + 5 * b])
+    for q in range(m):
+        if tk[q] < second:
+            best, partner, second, partner2 = _top_two(best, partner, tk[q], found[q])
     return best, partner, second, partner2
 
 
