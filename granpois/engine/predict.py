@@ -200,7 +200,7 @@ def _earliest_of(t, x, y, z, vx, vy, vz, P, found, m, wide, best, partner, secon
     events: 1.06-1.07x at nu = 0.40 (N = 4000 and 125000) and on the thesis plates at t = 225,
     1.0x at nu = 0.15; a full prediction alone 1.17x at nu = 0.40 in cache. In 2D (~2 neighbours
     per scan) the plain loop: there the batch was 0.9x at N = 1e6."""
-    if not wide or m < 8:
+    if not wide or m < 4:
         for q in range(m):
             best, partner, second, partner2 = _consider(found[q], t, x, y, z, vx, vy, vz, 0.0, 0.0, 0.0, P, g,
                                                         best, partner, second, partner2)
