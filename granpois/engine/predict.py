@@ -18,15 +18,15 @@ REL_SIZE = 6 * SCAN_BATCH  # their relative positions and velocities (see _earli
 # from here on the state outgrows the caches: the prefetching scan (0.99x at N = 20000, 1.01x at
 # 40000, 3D, back to back) and the loop's prefetch one event ahead (loop._prefetch_ahead)
 BEYOND_CACHE_N = 32768
-DIRECT, GATHER, PREFETCH = 0, 1, 2  # modes of _scan_interior
+GATHER, PREFETCH = 1, 2  # modes of _scan_interior
 
 
 @inlined
 def _scan_mode(n, dim):
     """How `_scan_interior` walks the cells for n particles in dim dimensions."""
-    if n >= BEYOND_CACHE_N:
+    if n >= BEYOND_CACHE_N or dim == 2:
         return PREFETCH
-    return GATHER if dim == 3 else DIRECT
+    return GATHER
 
 
 @kernel
@@ -96,7 +96,7 @@ def _scan(i, t, x, y, z, vx, vy, vz, P, cellc, chead, cnext, ncell, wrap_cell, w
     if 0 < c0 < n0 - 1 and 0 < c1 < n1 - 1 and (dim == 2 or 0 < c2 < ncell[2] - 1):
         corner = c0 - 1 + n0 * (c1 - 1 + n1 * (c2 - 1))
         return _scan_interior(i, t, x, y, z, vx, vy, vz, P, corner, chead, cnext, n0, n1, lo0, hi0, lo1, hi1, lo2,
-                              hi2, g, _scan_mode(P.shape[0], dim), dim == 3)
+                              hi2, g, _scan_mode(P.shape[0], dim))
     best, partner, second, partner2 = INF, -1, INF, -1
     for oz in range(lo2, hi2 + 1):
         cz = wrap_cell[2, c2 + oz]
@@ -122,25 +122,28 @@ def _scan(i, t, x, y, z, vx, vy, vz, P, cellc, chead, cnext, ncell, wrap_cell, w
 
 @inlined
 def _scan_interior(i, t, x, y, z, vx, vy, vz, P, corner, chead, cnext, n0, n1, lo0, hi0, lo1, hi1, lo2, hi2, g,
-                   mode, wide):
+                   mode):
     """`_scan` for a cell away from the box's faces: the neighbour cells by plain index arithmetic
     from the block's lowest cell `corner`, no image shifts. One dependent load less per cell than
     the tables: the scan alone 1.1x faster at N = 4000 and 1.25x at N = 125000 (3D, nu = 0.15).
 
-    mode (see _scan_mode): DIRECT computes each pair time as the lists are walked. GATHER and PREFETCH
-    walk them first, collecting the neighbours in batches, then compute the pair times. PREFETCH
-    (beyond the caches) starts the load of each one's row as it is found: in one pass each
-    neighbour's load waited behind the previous one's roots (with the branchless pair_time, back to
-    back: 1.04-1.10x at N = 125000, nu = 0.15, 1.05-1.23x at nu = 0.40, 1.07-1.09x on the thesis
-    plates). GATHER (in cache, 3D) takes each cell's head without a branch (stored always, counted
-    if it is a particle other than i), so only a second member (rare in 3D, where a cell holds ~0.3
-    particles) takes one: 1.05-1.07x at N = 4000, where the walk with a branch per cell was
-    0.95-0.97x the direct one. Beyond the caches the branch per cell is better: predicted "empty",
-    the CPU runs ahead to the next cells' loads, where the branchless head makes it wait for each
-    one (0.80-0.91x at N = 1e6), hence PREFETCH keeps its own walk.
-    In 2D a cell holds ~1.4 disks, so the second-member branch is a coin toss: there GATHER took
-    4.54-4.62 s for 6e6 events of the 2D channel (N = 1e4, nu = 0.1) against 3.85-3.94 s direct, and
-    2D in cache stays direct."""
+    mode (see _scan_mode): both walk the lists first, collecting the neighbours in batches, and
+    then compute the pair times (`_earliest_of`). PREFETCH (beyond the caches, and 2D) starts the
+    load of each one's row as it is found: in one pass each neighbour's load waited behind the
+    previous one's roots (with the branchless pair_time, back to back: 1.04-1.10x at N = 125000,
+    nu = 0.15, 1.05-1.23x at nu = 0.40, 1.07-1.09x on the thesis plates). GATHER (in cache, 3D)
+    takes each cell's head without a branch (stored always, counted if it is a particle other than
+    i), so only a second member (rare in 3D, where a cell holds ~0.3 particles) takes one:
+    1.05-1.07x at N = 4000, where the walk with a branch per cell was 0.95-0.97x the direct one.
+    Beyond the caches the branch per cell is better: predicted "empty", the CPU runs ahead to the
+    next cells' loads, where the branchless head makes it wait for each one (0.80-0.91x at
+    N = 1e6), hence PREFETCH keeps its own walk. In 2D a cell holds ~1.4 disks, so the
+    second-member branch is a coin toss, and GATHER was no faster there (1.26x against 1.27x for
+    PREFETCH over the direct scan below, 2D channel N = 1e4, nu = 0.3).
+    A third mode, DIRECT, computed each pair time as the lists were walked; with the vectorised
+    batch, PREFETCH beat it in 2D in cache (fixed events back to back, the same trajectory: 1.21x
+    and 1.26x on the 2D channels of N = 1e4 at nu = 0.1 and 0.3, 1.05x at nu = 0.01, 1.10x in the
+    periodic box of N = 1000), and it was dropped."""
     best, partner, second, partner2 = INF, -1, INF, -1
     found = stack_ints(SCAN_BATCH)
     m = 0
@@ -149,58 +152,43 @@ def _scan_interior(i, t, x, y, z, vx, vy, vz, P, corner, chead, cnext, n0, n1, l
             row = corner + n0 * (oy + n1 * oz)
             for ox in range(lo0, hi0 + 1):
                 k = chead[row + ox]
-                if mode == DIRECT:
-                    while k >= 0:
-                        if k != i:
-                            best, partner, second, partner2 = _consider(k, t, x, y, z, vx, vy, vz, 0.0, 0.0, 0.0, P,
-                                                                        g, best, partner, second, partner2)
-                        k = cnext[k]
-                    continue
                 if mode == PREFETCH:
                     while k >= 0:
                         if k != i:
                             prefetch(P, k)
                             m, best, partner, second, partner2 = _collect(k, 1, t, x, y, z, vx, vy, vz, P, found, m,
-                                                                          wide, best, partner, second, partner2, g)
+                                                                          best, partner, second, partner2, g)
                         k = cnext[k]
                     continue
                 # GATHER: the head without a branch, collected always and kept if a particle other than i
                 m, best, partner, second, partner2 = _collect(max(k, 0), (k >= 0) & (k != i), t, x, y, z, vx, vy, vz,
-                                                              P, found, m, wide, best, partner, second, partner2, g)
+                                                              P, found, m, best, partner, second, partner2, g)
                 nxt = cnext[max(k, 0)]
                 k = nxt if k >= 0 else -1
                 while k >= 0:  # a second member (rare in 3D): this branch is mostly not taken
-                    m, best, partner, second, partner2 = _collect(k, k != i, t, x, y, z, vx, vy, vz, P, found, m, wide,
-                                                                  best, partner, second, partner2, g)
+                    m, best, partner, second, partner2 = _collect(k, k != i, t, x, y, z, vx, vy, vz, P, found, m, best,
+                                                                  partner, second, partner2, g)
                     k = cnext[k]
-    return _earliest_of(t, x, y, z, vx, vy, vz, P, found, m, wide, best, partner, second, partner2, g)
+    return _earliest_of(t, x, y, z, vx, vy, vz, P, found, m, best, partner, second, partner2, g)
 
 
 @inlined
-def _collect(k, keep, t, x, y, z, vx, vy, vz, P, found, m, wide, best, partner, second, partner2, g):
+def _collect(k, keep, t, x, y, z, vx, vy, vz, P, found, m, best, partner, second, partner2, g):
     """Put k into the batch found[m] (counted only if keep); a full batch is merged and emptied."""
     found[m] = k
     m += keep
     if m == SCAN_BATCH:
-        best, partner, second, partner2 = _earliest_of(t, x, y, z, vx, vy, vz, P, found, m, wide, best, partner,
-                                                       second, partner2, g)
+        best, partner, second, partner2 = _earliest_of(t, x, y, z, vx, vy, vz, P, found, m, best, partner, second,
+                                                       partner2, g)
         m = 0
     return m, best, partner, second, partner2
 
 
 @inlined
-def _earliest_of(t, x, y, z, vx, vy, vz, P, found, m, wide, best, partner, second, partner2, g):
-    """Merge the pair collisions with found[:m] into the two earliest so far, in the order found.
-
-    wide (3D, where a full scan finds ~8 neighbours at nu = 0.15 and ~21 at 0.40): their states
-    relative to i are first copied into columns (the gather), then all pair times are computed in
-    one loop without branches, which LLVM vectorises (4 lanes of sqrt and division at once, the
-    batch padded with pairs that miss), and merged last. The times are the same as one by one
-    (IEEE sqrt and division are exact in every lane), so the trajectory is. Back to back, fixed
-    events: 1.06-1.07x at nu = 0.40 (N = 4000 and 125000) and on the thesis plates at t = 225,
-    1.0x at nu = 0.15; a full prediction alone 1.17x at nu = 0.40 in cache. In 2D (~2 neighbours
-    per scan) the plain loop: there the batch was 0.9x at N = 1e6."""
-    if not wide or m < 4:
+def _earliest_of(t, x, y, z, vx, vy, vz, P, found, m, best, partner, second, partner2, g):
+    """Merge the pair collisions with found[:m] into the two earliest so far, in the order found:
+    one by one below a vector's 4 lanes, else by `_merge_batch`."""
+    if m < 4:
         for q in range(m):
             best, partner, second, partner2 = _consider(found[q], t, x, y, z, vx, vy, vz, 0.0, 0.0, 0.0, P, g,
                                                         best, partner, second, partner2)
@@ -210,7 +198,17 @@ def _earliest_of(t, x, y, z, vx, vy, vz, P, found, m, wide, best, partner, secon
 
 @kernel
 def _merge_batch(t, x, y, z, vx, vy, vz, P, found, m, best, partner, second, partner2, g):
-    """The wide branch of `_earliest_of`: a call, not inlined, to keep the scans' own code small."""
+    """`_earliest_of` for a batch: the neighbours' states relative to i are first copied into
+    columns (the gather), then all their pair times are computed in one loop without branches,
+    which LLVM vectorises (4 lanes of sqrt and division at once; the batch is padded with pairs
+    that miss), and merged last, in the order found. IEEE sqrt and division are exact in every
+    lane, so the times, and the trajectory, are those of the loop one by one.
+
+    A call, not inlined: inlined into the scans (twice in each, at the three sites of `predict`)
+    the same code gained only 1.0-1.07x, as a call 1.32-1.39x at nu = 0.40 (N = 4000, 125000;
+    fixed events, back to back, the same trajectory), 1.5x on the thesis plates at t = 225 (whose
+    core is as dense), 1.02-1.09x at nu = 0.15 and 1.0x at N = 1e6; 1.10x in 2D at N = 1e6. Taking
+    each neighbour's relative state at collection instead of after the walk: 0.9x and slower."""
     b = SCAN_BATCH
     rel = stack_floats(REL_SIZE)  # one row of SCAN_BATCH per component: x, y, z, vx, vy, vz
     for q in range(m):
