@@ -15,6 +15,7 @@ from .roots import linear_crossing, pair_time, parabolic_crossing, wall_time
 INF = math.inf
 SCAN_BATCH = 64  # neighbours collected before their pair times are computed (stack space: 8 bytes each)
 REL_SIZE = 6 * SCAN_BATCH  # their relative positions and velocities (see _earliest_of)
+SHIFT_SIZE = 3 * SCAN_BATCH  # their periodic image shifts, at the box's faces (see _scan)
 # from here on the state outgrows the caches: the prefetching scan (0.99x at N = 20000, 1.01x at
 # 40000, 3D, back to back) and the loop's prefetch one event ahead (loop._prefetch_ahead)
 BEYOND_CACHE_N = 32768
@@ -77,7 +78,9 @@ def _scan(i, t, x, y, z, vx, vy, vz, P, cellc, chead, cnext, ncell, wrap_cell, w
     layer = -1 scans the whole 3^dim block; layer = 2*axis + dir scans only the far layer of the block
     that a crossing along `axis` (dir 1: up, 0: down) brought into the neighbourhood. Neighbour
     cells and their periodic image shifts come from the wrap tables (see cells.wrap_tables), so the
-    scan has no boundary branches.
+    scan has no boundary branches. There the neighbours are collected with their shifts and merged
+    like the interior's (`_merge_batch`): 1.02-1.05x on the thesis plates at t = 225, where ~8 % of
+    the scans are at the box's faces; 1.0x elsewhere (fixed events back to back, same trajectory).
     """
     lo0, hi0, lo1, hi1, lo2, hi2 = 0, 2, 0, 2, 0, 2  # offsets -1..1, shifted by one to index the tables
     if dim == 2:
@@ -98,6 +101,10 @@ def _scan(i, t, x, y, z, vx, vy, vz, P, cellc, chead, cnext, ncell, wrap_cell, w
         return _scan_interior(i, t, x, y, z, vx, vy, vz, P, corner, chead, cnext, n0, n1, lo0, hi0, lo1, hi1, lo2,
                               hi2, g, _scan_mode(P.shape[0], dim))
     best, partner, second, partner2 = INF, -1, INF, -1
+    found = stack_ints(SCAN_BATCH)
+    shift = stack_floats(SHIFT_SIZE)  # each one's image shift: one row of SCAN_BATCH per axis
+    b = SCAN_BATCH
+    m = 0
     for oz in range(lo2, hi2 + 1):
         cz = wrap_cell[2, c2 + oz]
         if cz < 0:
@@ -114,10 +121,20 @@ def _scan(i, t, x, y, z, vx, vy, vz, P, cellc, chead, cnext, ncell, wrap_cell, w
                 sx = wrap_shift[0, c0 + ox]
                 while k >= 0:
                     if k != i:
-                        best, partner, second, partner2 = _consider(k, t, x, y, z, vx, vy, vz, sx, sy, sz, P, g,
-                                                                    best, partner, second, partner2)
+                        found[m], shift[m], shift[m + b], shift[m + 2 * b] = k, sx, sy, sz
+                        m += 1
+                        if m == SCAN_BATCH:
+                            best, partner, second, partner2 = _merge_batch(t, x, y, z, vx, vy, vz, P, found, shift,
+                                                                           True, m, best, partner, second, partner2,
+                                                                           g)
+                            m = 0
                     k = cnext[k]
-    return best, partner, second, partner2
+    if m < 4:
+        for q in range(m):
+            best, partner, second, partner2 = _consider(found[q], t, x, y, z, vx, vy, vz, shift[q], shift[q + b],
+                                                        shift[q + 2 * b], P, g, best, partner, second, partner2)
+        return best, partner, second, partner2
+    return _merge_batch(t, x, y, z, vx, vy, vz, P, found, shift, True, m, best, partner, second, partner2, g)
 
 
 @inlined
@@ -193,11 +210,12 @@ def _earliest_of(t, x, y, z, vx, vy, vz, P, found, m, best, partner, second, par
             best, partner, second, partner2 = _consider(found[q], t, x, y, z, vx, vy, vz, 0.0, 0.0, 0.0, P, g,
                                                         best, partner, second, partner2)
         return best, partner, second, partner2
-    return _merge_batch(t, x, y, z, vx, vy, vz, P, found, m, best, partner, second, partner2, g)
+    unshifted = stack_floats(SHIFT_SIZE)  # never read: away from the box's faces there are no image shifts
+    return _merge_batch(t, x, y, z, vx, vy, vz, P, found, unshifted, False, m, best, partner, second, partner2, g)
 
 
 @kernel
-def _merge_batch(t, x, y, z, vx, vy, vz, P, found, m, best, partner, second, partner2, g):
+def _merge_batch(t, x, y, z, vx, vy, vz, P, found, shift, shifted, m, best, partner, second, partner2, g):
     """`_earliest_of` for a batch: the neighbours' states relative to i are first copied into
     columns (the gather), then all their pair times are computed in one loop without branches,
     which LLVM vectorises (4 lanes of sqrt and division at once; the batch is padded with pairs
@@ -215,6 +233,10 @@ def _merge_batch(t, x, y, z, vx, vy, vz, P, found, m, best, partner, second, par
         xk, yk, zk, vxk, vyk, vzk = state_at(P, found[q], t, g)
         rel[q], rel[q + b], rel[q + 2 * b] = x - xk, y - yk, z - zk
         rel[q + 3 * b], rel[q + 4 * b], rel[q + 5 * b] = vx - vxk, vy - vyk, vz - vzk
+    if shifted:  # the periodic images of a block at the box's faces, as `_consider` takes them
+        for row in range(0, 3 * b, b):
+            for q in range(row, row + m):
+                rel[q] -= shift[q]
     padded = (m + 7) & ~7  # whole vectors of the unrolled loop; a pair 2 apart at rest never collides
     for q in range(m, padded):
         rel[q], rel[q + b], rel[q + 2 * b], rel[q + 3 * b], rel[q + 4 * b], rel[q + 5 * b] = 2.0, 0.0, 0.0, 0.0, 0.0, 0.0
