@@ -8,14 +8,15 @@ small for the prefetching scan in 3D, and too sparse to fill a batch, so both mo
 here against the plain scan below (each pair time computed and merged as the lists are walked):
 same two earliest times and partners, for full blocks and for the layers a crossing scans, on
 coarse cells (side 2) whose blocks hold ~100 particles in 3D (most scans fill a batch and start
-another, and the layers' ~33 leave a partial one) and ~18 in 2D.
+another, and the layers' ~33 leave a partial one) and ~18 in 2D. The blocks at the box's faces,
+batched with each neighbour's periodic image shift, are checked the same way.
 """
 
 import numpy as np
 from numba import njit
 
 from granpois.engine import predict
-from granpois.engine.predict import _consider, _scan_interior, state_at
+from granpois.engine.predict import _consider, _scan, _scan_interior, state_at
 from granpois.testing import random_system
 
 
@@ -32,6 +33,37 @@ def _plain_scan(i, t, x, y, z, vx, vy, vz, P, corner, chead, cnext, n0, n1, lo, 
                                                                     best, partner, second, partner2)
                     k = cnext[k]
     return best, partner, second, partner2
+
+
+@njit
+def _plain_wrapped_scan(i, t, P, cellc, chead, cnext, ncell, wrap_cell, wrap_shift, g, lo, hi):
+    x, y, z, vx, vy, vz = state_at(P, i, t, g)
+    best, partner, second, partner2 = np.inf, -1, np.inf, -1
+    for oz in range(lo[2], hi[2] + 1):
+        cz, sz = wrap_cell[2, cellc[i, 2] + oz], wrap_shift[2, cellc[i, 2] + oz]
+        for oy in range(lo[1], hi[1] + 1):
+            cy, sy = wrap_cell[1, cellc[i, 1] + oy], wrap_shift[1, cellc[i, 1] + oy]
+            for ox in range(lo[0], hi[0] + 1):
+                cx, sx = wrap_cell[0, cellc[i, 0] + ox], wrap_shift[0, cellc[i, 0] + ox]
+                k = chead[cx + ncell[0] * (cy + ncell[1] * cz)]
+                while k >= 0:
+                    if k != i:
+                        best, partner, second, partner2 = _consider(k, t, x, y, z, vx, vy, vz, sx, sy, sz, P, g,
+                                                                    best, partner, second, partner2)
+                    k = cnext[k]
+    return best, partner, second, partner2
+
+
+@njit
+def _wrapped_scans(i, t, P, cellc, chead, cnext, ncell, wrap_cell, wrap_shift, g, layer, dim):
+    x, y, z, vx, vy, vz = state_at(P, i, t, g)
+    lo = [0, 0, 0 if dim == 3 else 1]
+    hi = [2, 2, 2 if dim == 3 else 1]
+    if layer >= 0:
+        o = 2 if layer & 1 else 0
+        lo[layer >> 1], hi[layer >> 1] = o, o
+    plain = _plain_wrapped_scan(i, t, P, cellc, chead, cnext, ncell, wrap_cell, wrap_shift, g, lo, hi)
+    return plain, _scan(i, t, x, y, z, vx, vy, vz, P, cellc, chead, cnext, ncell, wrap_cell, wrap_shift, dim, g, layer)
 
 
 @njit
@@ -71,6 +103,16 @@ def _check_all_scans(s, n, dim):
     top = s.ncell[0] - 1
     interior = [i for i in range(n) if all(0 < c < top for c in s.cellc[i, :dim])]
     assert len(interior) > 50
+    at_faces = [i for i in range(n) if i not in set(interior)]
+    assert len(at_faces) > 50
+    found = 0
+    for i in at_faces:
+        for layer in range(-1, 2 * dim):
+            plain, batched = _wrapped_scans(i, s.t, s.P, s.cellc, s.chead, s.cnext, s.ncell, s.wrap_cell,
+                                            s.wrap_shift, 0.0, layer, dim)
+            assert plain == batched, (i, layer)
+            found += np.isfinite(plain[0]) + np.isfinite(plain[2])
+    assert found > 2 * len(at_faces)
     found = 0
     for i in interior:
         for layer in range(-1, 2 * dim):

@@ -78,8 +78,8 @@ def _scan(i, t, x, y, z, vx, vy, vz, P, cellc, chead, cnext, ncell, wrap_cell, w
     layer = -1 scans the whole 3^dim block; layer = 2*axis + dir scans only the far layer of the block
     that a crossing along `axis` (dir 1: up, 0: down) brought into the neighbourhood. Neighbour
     cells and their periodic image shifts come from the wrap tables (see cells.wrap_tables), so the
-    scan has no boundary branches. There the neighbours are collected with their shifts and merged
-    like the interior's (`_merge_batch`): 1.02-1.05x on the thesis plates at t = 225, where ~8 % of
+    scan has no boundary branches. At the box's faces the neighbours are collected with their
+    shifts and merged like the interior's (`_merge_batch`): 1.02-1.05x on the thesis plates at t = 225, where ~8 % of
     the scans are at the box's faces; 1.0x elsewhere (fixed events back to back, same trajectory).
     """
     lo0, hi0, lo1, hi1, lo2, hi2 = 0, 2, 0, 2, 0, 2  # offsets -1..1, shifted by one to index the tables
