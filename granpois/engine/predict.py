@@ -79,8 +79,9 @@ def _scan(i, t, x, y, z, vx, vy, vz, P, cellc, chead, cnext, ncell, wrap_cell, w
     that a crossing along `axis` (dir 1: up, 0: down) brought into the neighbourhood. Neighbour
     cells and their periodic image shifts come from the wrap tables (see cells.wrap_tables), so the
     scan has no boundary branches. At the box's faces the neighbours are collected with their
-    shifts and merged like the interior's (`_merge_batch`): 1.02-1.05x on the thesis plates at t = 225, where ~8 % of
-    the scans are at the box's faces; 1.0x elsewhere (fixed events back to back, same trajectory).
+    shifts and merged like the interior's (`_merge_batch`): 1.02-1.05x on the thesis plates at
+    t = 225, where ~8 % of the scans are at the box's faces; 1.0x elsewhere (fixed events back to
+    back, same trajectory).
     """
     lo0, hi0, lo1, hi1, lo2, hi2 = 0, 2, 0, 2, 0, 2  # offsets -1..1, shifted by one to index the tables
     if dim == 2:
@@ -239,7 +240,9 @@ def _merge_batch(t, x, y, z, vx, vy, vz, P, found, shift, shifted, m, best, part
                 rel[q] -= shift[q]
     padded = (m + 7) & ~7  # whole vectors of the unrolled loop; a pair 2 apart at rest never collides
     for q in range(m, padded):
-        rel[q], rel[q + b], rel[q + 2 * b], rel[q + 3 * b], rel[q + 4 * b], rel[q + 5 * b] = 2.0, 0.0, 0.0, 0.0, 0.0, 0.0
+        rel[q] = 2.0
+        for row in range(b, 6 * b, b):
+            rel[row + q] = 0.0
     tk = stack_floats(SCAN_BATCH)
     for q in range(padded):
         tk[q] = t + pair_time(rel[q], rel[q + b], rel[q + 2 * b], rel[q + 3 * b], rel[q + 4 * b], rel[q + 5 * b])
