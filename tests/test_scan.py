@@ -21,22 +21,7 @@ from granpois.testing import random_system
 
 
 @njit
-def _plain_scan(i, t, x, y, z, vx, vy, vz, P, corner, chead, cnext, n0, n1, lo, hi, g):
-    best, partner, second, partner2 = np.inf, -1, np.inf, -1
-    for oz in range(lo[2], hi[2] + 1):
-        for oy in range(lo[1], hi[1] + 1):
-            for ox in range(lo[0], hi[0] + 1):
-                k = chead[corner + ox + n0 * (oy + n1 * oz)]
-                while k >= 0:
-                    if k != i:
-                        best, partner, second, partner2 = _consider(k, t, x, y, z, vx, vy, vz, 0.0, 0.0, 0.0, P, g,
-                                                                    best, partner, second, partner2)
-                    k = cnext[k]
-    return best, partner, second, partner2
-
-
-@njit
-def _plain_wrapped_scan(i, t, P, cellc, chead, cnext, ncell, wrap_cell, wrap_shift, g, lo, hi):
+def _plain_scan(i, t, P, cellc, chead, cnext, ncell, wrap_cell, wrap_shift, g, lo, hi):
     x, y, z, vx, vy, vz = state_at(P, i, t, g)
     best, partner, second, partner2 = np.inf, -1, np.inf, -1
     for oz in range(lo[2], hi[2] + 1):
@@ -55,28 +40,20 @@ def _plain_wrapped_scan(i, t, P, cellc, chead, cnext, ncell, wrap_cell, wrap_shi
 
 
 @njit
-def _wrapped_scans(i, t, P, cellc, chead, cnext, ncell, wrap_cell, wrap_shift, g, layer, dim):
+def _all_scans(i, t, P, cellc, chead, cnext, ncell, wrap_cell, wrap_shift, g, layer, dim):
+    """(plain, the engine's scan) at the box's faces; (plain, GATHER, PREFETCH) inside."""
     x, y, z, vx, vy, vz = state_at(P, i, t, g)
-    lo = [0, 0, 0 if dim == 3 else 1]
-    hi = [2, 2, 2 if dim == 3 else 1]
-    if layer >= 0:
-        o = 2 if layer & 1 else 0
-        lo[layer >> 1], hi[layer >> 1] = o, o
-    plain = _plain_wrapped_scan(i, t, P, cellc, chead, cnext, ncell, wrap_cell, wrap_shift, g, lo, hi)
-    return plain, _scan(i, t, x, y, z, vx, vy, vz, P, cellc, chead, cnext, ncell, wrap_cell, wrap_shift, dim, g, layer)
-
-
-@njit
-def _all_scans(i, t, P, cellc, chead, cnext, ncell, g, layer, dim):
-    x, y, z, vx, vy, vz = state_at(P, i, t, g)
-    n0, n1 = ncell[0], ncell[1]
-    corner = cellc[i, 0] - 1 + n0 * (cellc[i, 1] - 1 + n1 * (cellc[i, 2] - 1))
     lo = [0, 0, 0 if dim == 3 else 1]  # offsets -1..1 shifted by one, as in predict._scan
     hi = [2, 2, 2 if dim == 3 else 1]
     if layer >= 0:
         o = 2 if layer & 1 else 0
         lo[layer >> 1], hi[layer >> 1] = o, o
-    plain = _plain_scan(i, t, x, y, z, vx, vy, vz, P, corner, chead, cnext, n0, n1, lo, hi, g)
+    plain = _plain_scan(i, t, P, cellc, chead, cnext, ncell, wrap_cell, wrap_shift, g, lo, hi)
+    n0, n1 = ncell[0], ncell[1]
+    if not (0 < cellc[i, 0] < n0 - 1 and 0 < cellc[i, 1] < n1 - 1 and (dim == 2 or 0 < cellc[i, 2] < ncell[2] - 1)):
+        at_faces = _scan(i, t, x, y, z, vx, vy, vz, P, cellc, chead, cnext, ncell, wrap_cell, wrap_shift, dim, g, layer)
+        return plain, at_faces, at_faces
+    corner = cellc[i, 0] - 1 + n0 * (cellc[i, 1] - 1 + n1 * (cellc[i, 2] - 1))
     gathered = _scan_interior(i, t, x, y, z, vx, vy, vz, P, corner, chead, cnext, n0, n1, lo[0], hi[0], lo[1], hi[1],
                               lo[2], hi[2], g, predict.GATHER)
     prefetched = _scan_interior(i, t, x, y, z, vx, vy, vz, P, corner, chead, cnext, n0, n1, lo[0], hi[0], lo[1],
@@ -101,22 +78,13 @@ def test_batched_scans_equal_the_plain_scan_2d():
 
 def _check_all_scans(s, n, dim):
     top = s.ncell[0] - 1
-    interior = [i for i in range(n) if all(0 < c < top for c in s.cellc[i, :dim])]
-    assert len(interior) > 50
-    at_faces = [i for i in range(n) if i not in set(interior)]
-    assert len(at_faces) > 50
+    interior = {i for i in range(n) if all(0 < c < top for c in s.cellc[i, :dim])}
+    assert 50 < len(interior) < n - 50  # both kinds of block are checked
     found = 0
-    for i in at_faces:
+    for i in range(n):
         for layer in range(-1, 2 * dim):
-            plain, batched = _wrapped_scans(i, s.t, s.P, s.cellc, s.chead, s.cnext, s.ncell, s.wrap_cell,
-                                            s.wrap_shift, 0.0, layer, dim)
-            assert plain == batched, (i, layer)
+            plain, one, other = _all_scans(i, s.t, s.P, s.cellc, s.chead, s.cnext, s.ncell, s.wrap_cell, s.wrap_shift,
+                                           0.0, layer, dim)
+            assert plain == one == other, (i, layer)
             found += np.isfinite(plain[0]) + np.isfinite(plain[2])
-    assert found > 2 * len(at_faces)
-    found = 0
-    for i in interior:
-        for layer in range(-1, 2 * dim):
-            plain, gathered, prefetched = _all_scans(i, s.t, s.P, s.cellc, s.chead, s.cnext, s.ncell, 0.0, layer, dim)
-            assert plain == gathered == prefetched, (i, layer)
-            found += np.isfinite(plain[0]) + np.isfinite(plain[2])
-    assert found > 2 * len(interior)  # scans find collisions (~4.6 of 14 per particle in 3D): equality means something
+    assert found > 2 * n  # scans find collisions (~4.6 of 14 per particle in 3D): equality means something
