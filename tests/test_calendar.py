@@ -8,8 +8,8 @@ infinite and repeated times, and however often buckets, the overflow and rebuild
 import numpy as np
 import pytest
 
-from granpois.engine.calendar import (BUCKET_EVENTS, DELTA, NFREE, SIZE, bucket_of, cal_build, cal_first, cal_push,
-                                      cal_reschedule_top, new_calendar)
+from granpois.engine.calendar import (BUCKET_EVENTS, CUR, DELTA, NFREE, RANK_SORT_MAX, SIZE, _sort_run, bucket_of,
+                                      cal_build, cal_first, cal_push, cal_reschedule_top, new_calendar)
 from granpois.state import CALENDAR
 
 
@@ -99,3 +99,48 @@ def test_stale_entries_never_fill_the_calendar():
             if j != i:
                 cal_push(int(j), t + rng.exponential(1.0), *arrays)
         cal_reschedule_top(i, t + rng.exponential(1.0), *arrays)
+
+
+@pytest.mark.parametrize("n", [1, 2, 15, 16, 17, 37, 128, 129, 300])
+def test_the_run_sort_orders_ties_stably_and_a_nan_first(n):
+    """Up to RANK_SORT_MAX entries are sorted by their ranks, beyond it by Shell's sort: both give the
+    keys in order with a NaN first; the ranks keep equal keys in the order they came (each rank is
+    taken once: a tie counted wrongly would write two entries to one place and lose one)."""
+    rng = np.random.default_rng(n)
+    keys = rng.choice(rng.random(max(1, n // 3)), n)  # many ties
+    if n > 2:
+        keys[n // 2] = np.nan
+    ids = np.arange(n, dtype=np.int64)
+    run_key, run_id = np.concatenate([[7.0], keys, [9.0]]), np.concatenate([[-5], ids, [-6]])
+    _sort_run(run_key, run_id, 1, n + 1)
+    assert run_key[0] == 7.0 and run_key[-1] == 9.0 and run_id[0] == -5 and run_id[-1] == -6  # outside: untouched
+    out_k, out_i = run_key[1:-1], run_id[1:-1]
+    assert sorted(out_i.tolist()) == ids.tolist()  # every entry once
+    np.testing.assert_array_equal(out_k, keys[out_i])  # with its own key
+    nan = np.isnan(out_k)
+    assert nan.sum() == np.isnan(keys).sum() and (not nan.any() or nan[0])
+    assert np.all(np.diff(out_k[~nan]) >= 0)
+    if n <= RANK_SORT_MAX:
+        order = np.lexsort((ids, np.where(np.isnan(keys), -np.inf, keys)))
+        np.testing.assert_array_equal(out_i, order)
+
+
+def test_far_times_come_back_from_the_overflow_without_rebuilds():
+    """A fifth of the times beyond the buckets' reach (as in the engine, whose next-event times have a
+    long tail): the overflow is moved into the buckets as they come within reach, chunk by chunk,
+    and never forces a rebuild of the whole calendar (a rebuild restarts its bucket count)."""
+    rng = np.random.default_rng(6)
+    n = 4000
+    far = lambda size: np.where(rng.random(size) < 0.2, 40.0, 1.0) * rng.exponential(1.0, size)  # noqa: E731
+    c, arrays = _calendar(far(n))
+    cur, times, now = c["cal"][CUR], c["event_t"], 0.0
+    for step in range(80000):
+        h = cal_first(*arrays)
+        # (the first ~20000 events: the width adapts from the dense start to the steady rate)
+        assert step < 20000 or c["cal"][CUR] >= cur, f"rebuilt at step {step}"
+        cur = c["cal"][CUR]
+        i, t = c["run_id"][h], c["run_key"][h]
+        assert t == times[i] == times.min() and t >= now
+        now = t
+        cal_reschedule_top(i, t + far(1)[0], *arrays)
+    assert c["cal"][CUR] > 4 * (len(c["bucket"]) - 1)  # the buckets went round several times since

@@ -33,13 +33,14 @@ import math
 
 import numpy as np
 
-from .jit import inlined, kernel, prefetch
+from .jit import inlined, kernel, prefetch, stack_floats, stack_ints
 
 INF = math.inf
 FAR = 1 << 62  # the bucket of an infinite time
 BUCKET_EVENTS = 32  # events per bucket the width aims at: the run's length (16 and 64: the same speed)
 ADAPT_EVERY = 256  # buckets between checks of the width
 CHUNK_IDS = 15  # ids per chunk; its 16th int32 links the chunk to the next one
+RANK_SORT_MAX = 128  # runs up to this long are sorted by ranks (stack space: 24 bytes each)
 
 # cal (int64) slots
 SIZE, CUR, FREE, NFREE, OVMIN, NBUCKETED, ADVANCES, POPS, HEAD = range(9)
@@ -90,8 +91,12 @@ def _run_insert(run_key, run_id, cal, t, i):
 
 @kernel
 def _sort_run(run_key, run_id, lo, hi):
-    """Sort entries lo:hi by key in place (Shell's sort with Knuth's gaps: for a bucket's few dozen
-    entries, an insertion sort; for a whole calendar's first bucket, n^1.5 at worst, not n^2)."""
+    """Sort entries lo:hi by key in place, a NaN first: a bucket's few dozen by their ranks
+    (`_rank_sort`), more (a whole calendar's first bucket) by Shell's sort with Knuth's gaps (n^1.5
+    at worst, not n^2)."""
+    if hi - lo <= RANK_SORT_MAX:
+        _rank_sort(run_key, run_id, lo, hi)
+        return
     gap = 1
     while gap < (hi - lo) // 3:
         gap = 3 * gap + 1
@@ -99,13 +104,45 @@ def _sort_run(run_key, run_id, lo, hi):
         for p in range(lo + gap, hi):
             t, i = run_key[p], run_id[p]
             q = p
-            while q >= lo + gap and run_key[q - gap] > t:
+            while q >= lo + gap and (t < run_key[q - gap] or (t != t and run_key[q - gap] == run_key[q - gap])):
                 run_key[q] = run_key[q - gap]
                 run_id[q] = run_id[q - gap]
                 q -= gap
             run_key[q] = t
             run_id[q] = i
         gap //= 3
+
+
+@inlined
+def _rank_sort(run_key, run_id, lo, hi):
+    """Sort at most RANK_SORT_MAX entries lo:hi stably: each goes to its rank, the number of keys below
+    it plus the equal ones before it. The n^2 comparisons have no branches and LLVM vectorises them;
+    an insertion sort's compares are coin tosses to the branch predictor, as a bucket's entries come
+    in no order. Alone, sorting 32 / 64 random keys took 206 / 629 ns against 827 / 2098 ns; in the
+    event loop (cycle counter, 3D, nu = 0.4, N = 4000) a bucket's sort (~38 entries, 0.03 times per
+    event) took 1800 cycles against 2600. A NaN ranks as -inf: first, where the loop meets it at once."""
+    n = hi - lo
+    keys = stack_floats(RANK_SORT_MAX)
+    rank_keys = stack_floats(RANK_SORT_MAX)
+    ids = stack_ints(RANK_SORT_MAX)
+    for p in range(n):
+        t = run_key[lo + p]
+        keys[p], ids[p] = t, run_id[lo + p]
+        rank_keys[p] = t if t == t else -INF
+    padded = (n + 15) & ~15  # whole vectors of the unrolled loop below, padded with keys that rank last
+    for p in range(n, padded):
+        rank_keys[p] = INF
+    for p in range(n):
+        t = rank_keys[p]
+        r, same = 0, 0
+        for q in range(padded):
+            r += rank_keys[q] < t
+            same += rank_keys[q] == t
+        if same > 1:  # equal keys (a particle filed twice): the earlier ones first
+            for q in range(p):
+                r += rank_keys[q] == t
+        run_key[lo + r] = keys[p]
+        run_id[lo + r] = ids[p]
 
 
 @inlined
@@ -178,7 +215,14 @@ def _free_chain(c, chunk, cal):
 
 @kernel
 def _redistribute(run_key, run_id, event_t, bucket, chunk, cal, cal_t):
-    """Move the overflow's entries that now fall within the buckets' reach into them (or the run)."""
+    """Move the overflow's entries that now fall within the buckets' reach into them (or the run);
+    the others go back into the overflow. Each chunk is freed as soon as its ids are read, so the
+    entries it held can take its place: the pass needs at most one new chunk per bucket it opens.
+    (Freed at the end, the pass needed room for the worst case, and a calendar without it was rebuilt
+    instead: in the 3D box at N = 4000, nu = 0.4, every ~4000 events, as a fifth of the next-event
+    times lie beyond the buckets' reach. With this, the bucket sort above and the branchless transfer,
+    moving a bucket into the run took ~3000 cycles instead of ~4550, and 4200 instead of 5700 on the
+    thesis plates at t = 225.)"""
     nb = bucket.shape[0] - 1
     c, m = bucket[nb, 0], bucket[nb, 1]
     if c < 0:
@@ -186,14 +230,19 @@ def _redistribute(run_key, run_id, event_t, bucket, chunk, cal, cal_t):
     f = _head_fill(m)
     bucket[nb, 0], bucket[nb, 1] = -1, 0
     cal[OVMIN] = FAR
-    first = c
+    ids = stack_ints(CHUNK_IDS)
     while c >= 0:
         for q in range(f):
-            i = chunk[c, q]
+            ids[q] = chunk[c, q]
+        nxt = chunk[c, CHUNK_IDS]
+        chunk[c, CHUNK_IDS] = cal[FREE]
+        cal[FREE] = c
+        cal[NFREE] += 1
+        for q in range(f):
+            i = ids[q]
             t = event_t[i]
             _place(i, t, bucket_of(t, cal_t), run_key, run_id, bucket, chunk, cal)
-        c, f = chunk[c, CHUNK_IDS], CHUNK_IDS
-    _free_chain(first, chunk, cal)
+        c, f = nxt, CHUNK_IDS
 
 
 @kernel
@@ -213,19 +262,20 @@ def _transfer(run_key, run_id, event_t, bucket, chunk, cal, cal_t):
     cal[NBUCKETED] -= m
     lo, hi = _bound(cur, cal_t), _bound(cur + 1, cal_t)
     first = c
+    size = cal[SIZE]
     while c >= 0:
         nxt = chunk[c, CHUNK_IDS]
         if nxt >= 0:
             prefetch(chunk, nxt)
         for q in range(f):  # the times are loaded independently: start them all first
             prefetch(event_t, chunk[c, q])
-        for q in range(f):
+        for q in range(f):  # every entry written, kept only if valid (else stale: i went elsewhere)
             i = chunk[c, q]
             t = event_t[i]
-            if lo <= t < hi:  # else stale: i was rescheduled elsewhere
-                run_key[cal[SIZE]], run_id[cal[SIZE]] = t, i
-                cal[SIZE] += 1
+            run_key[size], run_id[size] = t, i
+            size += (lo <= t) & (t < hi)
         c, f = nxt, CHUNK_IDS
+    cal[SIZE] = size
     _free_chain(first, chunk, cal)
     _sort_run(run_key, run_id, cal[HEAD], cal[SIZE])
     return True
@@ -289,8 +339,8 @@ def _next_bucket(run_key, run_id, event_t, bucket, chunk, cal, cal_t):
     cal[CUR] += 1
     cal[ADVANCES] += cal[CUR] - was  # buckets passed, for the width's check
     if cal[OVMIN] - cal[CUR] < nb // 2:
-        m = bucket[nb, 1]  # each entry may go into the run, or open a chunk in a bucket: room for all, or afresh
-        if cal[NFREE] < min(m, nb) + m // CHUNK_IDS + 4 or cal[SIZE] + m + 4 > run_key.shape[0]:
+        m = bucket[nb, 1]  # each entry may go into the run, or open a chunk in a bucket (+1: the overflow)
+        if cal[NFREE] < min(m, nb + 1) + 4 or cal[SIZE] + m + 4 > run_key.shape[0]:
             _rebuild(run_key, run_id, event_t, bucket, chunk, cal, cal_t, cal_t[DELTA])
             return True
         _redistribute(run_key, run_id, event_t, bucket, chunk, cal, cal_t)
@@ -309,7 +359,11 @@ def cal_first(run_key, run_id, event_t, bucket, chunk, cal, cal_t):
     """Make the run's head the earliest event and return its index (-1: there is none). Inlined: the
     head is most often valid, and as a call the seven arrays' fields were copied each time."""
     h = cal[HEAD]
-    if h < cal[SIZE] and run_key[h] == event_t[run_id[h]] and cal[NFREE] >= 4 and cal[SIZE] + 4 <= run_key.shape[0]:
+    size = cal[SIZE]
+    while h < size and run_key[h] != event_t[run_id[h]] and run_key[h] == run_key[h]:
+        h += 1  # a stale entry (its particle was rescheduled): skipped here, not by a call to _settle
+    cal[HEAD] = h
+    if h < size and cal[NFREE] >= 4 and size + 4 <= run_key.shape[0]:
         return h
     return _settle(run_key, run_id, event_t, bucket, chunk, cal, cal_t)
 
