@@ -8,7 +8,7 @@ infinite and repeated times, and however often buckets, the overflow and rebuild
 import numpy as np
 import pytest
 
-from granpois.engine.calendar import (BUCKET_EVENTS, CUR, DELTA, NFREE, RANK_SORT_MAX, SIZE, _sort_run, bucket_of,
+from granpois.engine.calendar import (BUCKET_EVENTS, CUR, DELTA, NFREE, BIN_SORT_MAX, SIZE, _sort_run, bucket_of,
                                       cal_build, cal_first, cal_push, cal_reschedule_top, new_calendar)
 from granpois.state import CALENDAR
 
@@ -101,15 +101,18 @@ def test_stale_entries_never_fill_the_calendar():
         cal_reschedule_top(i, t + rng.exponential(1.0), *arrays)
 
 
+@pytest.mark.parametrize("outlier", [False, True])
 @pytest.mark.parametrize("n", [1, 2, 15, 16, 17, 37, 128, 129, 300])
-def test_the_run_sort_orders_ties_stably_and_a_nan_first(n):
-    """Up to RANK_SORT_MAX entries are sorted by their ranks, beyond it by Shell's sort: both give the
-    keys in order with a NaN first; the ranks keep equal keys in the order they came (each rank is
-    taken once: a tie counted wrongly would write two entries to one place and lose one)."""
+def test_the_run_sort_orders_ties_stably_and_a_nan_first(n, outlier):
+    """Up to BIN_SORT_MAX entries are sorted by bins and an insertion pass, beyond it by Shell's sort:
+    both give the keys in order with a NaN first, and the first keeps equal keys in the order they
+    came. With an outlier most keys share one bin, and the insertion pass does all the sorting."""
     rng = np.random.default_rng(n)
     keys = rng.choice(rng.random(max(1, n // 3)), n)  # many ties
     if n > 2:
         keys[n // 2] = np.nan
+    if outlier and n > 3:
+        keys[1] = 1e12
     ids = np.arange(n, dtype=np.int64)
     run_key, run_id = np.concatenate([[7.0], keys, [9.0]]), np.concatenate([[-5], ids, [-6]])
     _sort_run(run_key, run_id, 1, n + 1)
@@ -120,7 +123,7 @@ def test_the_run_sort_orders_ties_stably_and_a_nan_first(n):
     nan = np.isnan(out_k)
     assert nan.sum() == np.isnan(keys).sum() and (not nan.any() or nan[0])
     assert np.all(np.diff(out_k[~nan]) >= 0)
-    if n <= RANK_SORT_MAX:
+    if n <= BIN_SORT_MAX:
         order = np.lexsort((ids, np.where(np.isnan(keys), -np.inf, keys)))
         np.testing.assert_array_equal(out_i, order)
 

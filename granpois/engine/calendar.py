@@ -40,7 +40,9 @@ FAR = 1 << 62  # the bucket of an infinite time
 BUCKET_EVENTS = 32  # events per bucket the width aims at: the run's length (16 and 64: the same speed)
 ADAPT_EVERY = 256  # buckets between checks of the width
 CHUNK_IDS = 15  # ids per chunk; its 16th int32 links the chunk to the next one
-RANK_SORT_MAX = 128  # runs up to this long are sorted by ranks (stack space: 24 bytes each)
+BIN_SORT_MAX = 128  # runs up to this long are sorted by bins (`_bin_sort`; stack space: 24 bytes each) ...
+SORT_BINS = 128  # ... into this many bins (32 / 64 / 128 bins: 1135 / 991 / 903 cycles a sort in the loop)
+SORT_BINS_1 = SORT_BINS + 1  # (a literal for the stack array of their starts)
 
 # cal (int64) slots
 SIZE, CUR, FREE, NFREE, OVMIN, NBUCKETED, ADVANCES, POPS, HEAD = range(9)
@@ -91,11 +93,10 @@ def _run_insert(run_key, run_id, cal, t, i):
 
 @kernel
 def _sort_run(run_key, run_id, lo, hi):
-    """Sort entries lo:hi by key in place, a NaN first: a bucket's few dozen by their ranks
-    (`_rank_sort`), more (a whole calendar's first bucket) by Shell's sort with Knuth's gaps (n^1.5
-    at worst, not n^2)."""
-    if hi - lo <= RANK_SORT_MAX:
-        _rank_sort(run_key, run_id, lo, hi)
+    """Sort entries lo:hi by key in place, a NaN first: a bucket's few dozen by bins (`_bin_sort`),
+    more (a whole calendar's first bucket) by Shell's sort with Knuth's gaps (n^1.5 at worst)."""
+    if hi - lo <= BIN_SORT_MAX:
+        _bin_sort(run_key, run_id, lo, hi)
         return
     gap = 1
     while gap < (hi - lo) // 3:
@@ -104,7 +105,7 @@ def _sort_run(run_key, run_id, lo, hi):
         for p in range(lo + gap, hi):
             t, i = run_key[p], run_id[p]
             q = p
-            while q >= lo + gap and (t < run_key[q - gap] or (t != t and run_key[q - gap] == run_key[q - gap])):
+            while q >= lo + gap and _before(t, run_key[q - gap]):
                 run_key[q] = run_key[q - gap]
                 run_id[q] = run_id[q - gap]
                 q -= gap
@@ -114,35 +115,54 @@ def _sort_run(run_key, run_id, lo, hi):
 
 
 @inlined
-def _rank_sort(run_key, run_id, lo, hi):
-    """Sort at most RANK_SORT_MAX entries lo:hi stably: each goes to its rank, the number of keys below
-    it plus the equal ones before it. The n^2 comparisons have no branches and LLVM vectorises them;
-    an insertion sort's compares are coin tosses to the branch predictor, as a bucket's entries come
-    in no order. Alone, sorting 32 / 64 random keys took 206 / 629 ns against 827 / 2098 ns; in the
-    event loop (cycle counter, 3D, nu = 0.4, N = 4000) a bucket's sort (~38 entries, 0.03 times per
-    event) took 1800 cycles against 2600. A NaN ranks as -inf: first, where the loop meets it at once."""
+def _before(a, b):
+    """Key a sorts before key b: a < b, and a NaN before any number."""
+    return a < b or (a != a and b == b)
+
+
+@inlined
+def _bin_sort(run_key, run_id, lo, hi):
+    """Sort at most BIN_SORT_MAX entries lo:hi stably: a counting sort into SORT_BINS bins across the
+    keys' range, then an insertion pass, which finds the entries nearly in order (it moves only those
+    that share a bin) and puts a NaN first, where the loop meets it at once. A plain insertion sort's
+    compares are coin tosses to the branch predictor, as a bucket's entries come in no order.
+    In the event loop (cycle counter, 3D, nu = 0.4, N = 4000) a bucket's sort (~38 entries, 0.03 times
+    per event) took ~900 cycles against ~3500 for Shell's sort and ~1750 for a branchless sort by
+    ranks (each entry's rank counted by n vectorised compares), though that one was the fastest of
+    the three alone (random keys, sorted over and over: the branch predictor learns a loop it runs
+    back to back)."""
     n = hi - lo
-    keys = stack_floats(RANK_SORT_MAX)
-    rank_keys = stack_floats(RANK_SORT_MAX)
-    ids = stack_ints(RANK_SORT_MAX)
+    keys = stack_floats(BIN_SORT_MAX)
+    ids = stack_ints(BIN_SORT_MAX)
+    bins = stack_ints(BIN_SORT_MAX)
+    start = stack_ints(SORT_BINS_1)
+    kmin, kmax = INF, -INF
     for p in range(n):
         t = run_key[lo + p]
         keys[p], ids[p] = t, run_id[lo + p]
-        rank_keys[p] = t if t == t else -INF
-    padded = (n + 15) & ~15  # whole vectors of the unrolled loop below, padded with keys that rank last
-    for p in range(n, padded):
-        rank_keys[p] = INF
+        kmin = t if t < kmin else kmin  # (a NaN is never taken)
+        kmax = t if t > kmax else kmax
+    scale = SORT_BINS / (kmax - kmin) if kmax > kmin else 0.0
+    for b in range(SORT_BINS + 1):
+        start[b] = 0
     for p in range(n):
-        t = rank_keys[p]
-        r, same = 0, 0
-        for q in range(padded):
-            r += rank_keys[q] < t
-            same += rank_keys[q] == t
-        if same > 1:  # equal keys (a particle filed twice): the earlier ones first
-            for q in range(p):
-                r += rank_keys[q] == t
-        run_key[lo + r] = keys[p]
-        run_id[lo + r] = ids[p]
+        u = (keys[p] - kmin) * scale
+        b = int(min(max(u, 0.0), SORT_BINS - 1.0)) if u == u else 0
+        bins[p] = b
+        start[b + 1] += 1
+    for b in range(SORT_BINS):
+        start[b + 1] += start[b]
+    for p in range(n):
+        d = start[bins[p]]
+        start[bins[p]] = d + 1
+        run_key[lo + d], run_id[lo + d] = keys[p], ids[p]
+    for p in range(lo + 1, hi):
+        t, i = run_key[p], run_id[p]
+        q = p
+        while q > lo and _before(t, run_key[q - 1]):
+            run_key[q], run_id[q] = run_key[q - 1], run_id[q - 1]
+            q -= 1
+        run_key[q], run_id[q] = t, i
 
 
 @inlined
@@ -220,9 +240,7 @@ def _redistribute(run_key, run_id, event_t, bucket, chunk, cal, cal_t):
     entries it held can take its place: the pass needs at most one new chunk per bucket it opens.
     (Freed at the end, the pass needed room for the worst case, and a calendar without it was rebuilt
     instead: in the 3D box at N = 4000, nu = 0.4, every ~4000 events, as a fifth of the next-event
-    times lie beyond the buckets' reach. With this, the bucket sort above and the branchless transfer,
-    moving a bucket into the run took ~3000 cycles instead of ~4550, and 4200 instead of 5700 on the
-    thesis plates at t = 225.)"""
+    times lie beyond the buckets' reach.)"""
     nb = bucket.shape[0] - 1
     c, m = bucket[nb, 0], bucket[nb, 1]
     if c < 0:
