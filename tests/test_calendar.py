@@ -8,7 +8,7 @@ infinite and repeated times, and however often buckets, the overflow and rebuild
 import numpy as np
 import pytest
 
-from granpois.engine.calendar import (BUCKET_EVENTS, CUR, DELTA, NFREE, BIN_SORT_MAX, SIZE, _sort_run, bucket_of,
+from granpois.engine.calendar import (BIN_SORT_MAX, BUCKET_EVENTS, CUR, DELTA, NFREE, SIZE, _sort_run, bucket_of,
                                       cal_build, cal_first, cal_push, cal_reschedule_top, new_calendar)
 from granpois.state import CALENDAR
 
