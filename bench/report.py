@@ -257,7 +257,8 @@ def render(suites: dict) -> str:
              ] + targets(suites) + ["", "## Goals", ""] + goals(suites) + [
              "", "The issue's speed goal against the peer code (1.5x) is not measured by these suites: the peer is "
              "built and run outside this repository; its back-to-back ratios, session by session, are in the table "
-             "of the last section, with a summary under it (**not met**)."]
+             "of the last section, with a summary under it (session 10: at the bar, 1.48-1.84x in 12 runs, but not "
+             "robustly above it against the peers' quiet rates; **not met**)."]
     for name in ("engine_speed", "startup", "scaling", "thesis_run", "speed_error"):
         lines += ["", f"## {TITLES[name]}", ""]
         if name not in suites:
