@@ -223,14 +223,20 @@ def cal_reschedule_top(i, t, run_key, run_id, event_t, bucket, chunk, cal, cal_t
     _place(i, t, bucket_of(t, cal_t), run_key, run_id, bucket, chunk, cal)
 
 
+@inlined
+def _free_chunk(c, chunk, cal):
+    """Put chunk c on the free list; returns the chunk it linked to."""
+    nxt = chunk[c, CHUNK_IDS]
+    chunk[c, CHUNK_IDS] = cal[FREE]
+    cal[FREE] = c
+    cal[NFREE] += 1
+    return nxt
+
+
 @kernel
 def _free_chain(c, chunk, cal):
     while c >= 0:
-        nxt = chunk[c, CHUNK_IDS]
-        chunk[c, CHUNK_IDS] = cal[FREE]
-        cal[FREE] = c
-        cal[NFREE] += 1
-        c = nxt
+        c = _free_chunk(c, chunk, cal)
 
 
 @kernel
@@ -252,10 +258,7 @@ def _redistribute(run_key, run_id, event_t, bucket, chunk, cal, cal_t):
     while c >= 0:
         for q in range(f):
             ids[q] = chunk[c, q]
-        nxt = chunk[c, CHUNK_IDS]
-        chunk[c, CHUNK_IDS] = cal[FREE]
-        cal[FREE] = c
-        cal[NFREE] += 1
+        nxt = _free_chunk(c, chunk, cal)
         for q in range(f):
             i = ids[q]
             t = event_t[i]
