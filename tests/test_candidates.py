@@ -1,6 +1,7 @@
 """The two pair candidates each particle keeps (engine/predict.py), rule by rule.
 
-A stale event is answered by the runner-up when its partner has not collided since; a crossing's
+A stale event is answered by the runner-up when its partner has not collided since, and otherwise
+deferred to the runner-up's time as a RESCAN; a crossing's
 new layer is merged into the two candidates; a runner-up that is not known (-inf) must stay not
 known until a scan, or a collision that only this particle knows of could be skipped (the
 brute-force comparison in test_brute_force.py covers the whole engine but meets that case too
@@ -87,14 +88,41 @@ def test_stale_event_takes_the_runner_up_while_it_holds(system):
     assert s.ev[i, codes.EV_PCOUNT] == s.ncoll[partner2] or s.ev[i, codes.EV_KIND] != codes.PAIR
 
 
-def test_stale_event_scans_when_the_runner_up_has_collided_too(system):
+def test_stale_event_defers_its_scan_to_the_runner_ups_time_when_that_has_collided_too(system):
+    """Every pair i has not seen change collides no earlier than the old runner-up's time (the two
+    that did change predicted with i themselves), so i's next event is a RESCAN at that time, or an
+    earlier wall or crossing; the scan then is needless if i collides first."""
     s = system
     i = particle_with_two_candidates(s)
-    _, partner, _, partner2 = candidates(s.ev, s.cand_t, i)
+    _, partner, second, partner2 = candidates(s.ev, s.cand_t, i)
     s.ncoll[partner] += 1
     s.ncoll[partner2] += 1
+    t = predict(i, s.t, *predict_args(s), codes.STALE)
+    assert candidates(s.ev, s.cand_t, i) == (second, -1, -INF, -1)  # a bound with no partner
+    assert t <= second
+    assert s.ev[i, codes.EV_KIND] in (codes.RESCAN, codes.WALL, codes.CROSS)
+    assert (s.ev[i, codes.EV_KIND] == codes.RESCAN) == (t == second)
+
+
+def test_stale_event_scans_at_once_when_nothing_bounds_the_others(system):
+    s = system
+    i = particle_with_two_candidates(s)
+    partner = s.ev[i, codes.EV_CPARTNER]
+    s.cand_t[i, 1], s.ev[i, codes.EV_C2PARTNER] = -INF, -1  # the runner-up is not known
+    s.ncoll[partner] += 1
     predict(i, s.t, *predict_args(s), codes.STALE)
     stale = candidates(s.ev, s.cand_t, i)
     predict(i, s.t, *predict_args(s), -1)  # a full scan from the same state
     assert stale == candidates(s.ev, s.cand_t, i)
     assert stale[3] != -1 or stale[2] == INF  # a scan knows its runner-up
+
+
+@pytest.mark.parametrize("layer, expected", [
+    ((1.0, 5, 3.0, 6), (1.0, 5, 2.0, -1)),  # the layer's best wins; the bound is the runner-up
+    ((1.0, 5, 1.5, 6), (1.0, 5, 1.5, 6)),  # the layer has both
+    ((2.5, 5, 9.0, 6), (2.0, -1, -INF, -1)),  # beyond the bound: it may not be the earliest
+])
+def test_layer_merge_keeps_a_deferred_scans_bound(layer, expected):
+    ev, cand_t, ncoll = row(2.0, -1, -INF, -1)
+    _merge_layer(0, *layer, ev, cand_t, ncoll)
+    assert candidates(ev, cand_t) == expected

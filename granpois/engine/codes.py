@@ -8,6 +8,7 @@ PAIR = 0  # partner = other particle
 WALL = 1  # partner = 2*axis + side (side 0: wall at 0, side 1: wall at box[axis])
 CROSS = 2  # partner = 2*axis + direction (0: down, 1: up)
 NONE = 3  # nothing will ever happen (time = inf)
+RESCAN = 4  # partner -1: scan the neighbourhood again (a stale event's deferred scan, see predict.predict)
 
 # --- columns of the event table ev (N, 5) int64 -------------------------------------------------
 EV_KIND = 0

@@ -17,8 +17,9 @@ from numba import njit
 from .calendar import cal_build, cal_first, cal_push, cal_reschedule_top
 from .cells import cell_insert, cell_remove, flat_cell
 from .codes import (A_TNOW, C_CROSS, C_EVENTS, C_FRAME_AT, C_LOG, C_PAIR, C_SORT_AT, C_STALE, C_WALL, CROSS, EV_KIND,
-                    EV_PARTNER, EV_PCOUNT, P_FRAME_EVERY, P_G, P_SORT_EVERY, PAIR, ST_COLLISION_LIMIT, ST_FRAME,
-                    ST_MAX_EVENTS, ST_NO_EVENTS, ST_NONFINITE, ST_PAST_EVENT, ST_REACHED, ST_REORDER, STALE, WALL)
+                    EV_PARTNER, EV_PCOUNT, P_FRAME_EVERY, P_G, P_SORT_EVERY, PAIR, RESCAN, ST_COLLISION_LIMIT,
+                    ST_FRAME, ST_MAX_EVENTS, ST_NO_EVENTS, ST_NONFINITE, ST_PAST_EVENT, ST_REACHED, ST_REORDER, STALE,
+                    WALL)
 from .collide import collide_pair, collide_wall, move_to
 from .frame import check as frame_check
 from .jit import inlined, kernel, prefetch
@@ -190,6 +191,8 @@ def run_events(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, r
             _cross(i, j, t, P, image, cellc, chead, cnext, cprev, box, ncell, walls, g, acc)
             counts[C_CROSS] += 1
             layer = j  # only the cells the crossing brought into i's neighbourhood need a scan
+        elif kind == RESCAN:
+            counts[C_STALE] += 1  # a stale event's deferred scan (layer -1)
         if ahead:  # the next event is the run's next entry unless this one's new times undercut it
             _prefetch_ahead(run_id[h + 1], P, ev, ncoll, cellc, chead, ncell, event_t)
         ti = predict(i, t, P, ev, cand_t, ncoll, cellc, chead, cnext, box, ncell, cellw, walls, wrap_cell, wrap_shift,

@@ -8,7 +8,7 @@ Only the particle's own event row `ev[i]` is written; the caller updates the cal
 import math
 
 from .codes import (CROSS, EV_C2PARTNER, EV_C2PCOUNT, EV_CPARTNER, EV_CPCOUNT, EV_KIND, EV_PARTNER, EV_PCOUNT, NONE,
-                    PAIR, STALE, TLOC, VX, VY, VZ, WALL, X, Y, Z)
+                    PAIR, RESCAN, STALE, TLOC, VX, VY, VZ, WALL, X, Y, Z)
 from .jit import inlined, kernel, prefetch, stack_floats, stack_ints
 from .roots import linear_crossing, pair_time, parabolic_crossing, wall_time
 
@@ -304,7 +304,11 @@ def predict(i, t, P, ev, cand_t, ncoll, cellc, chead, cnext, box, ncell, cellw, 
 
     The runner-up is kept too (cand_t[i, 1], ev[i, EV_C2PARTNER]; time -inf: not known). After a stale
     event (layer = STALE: the candidate's partner collided first) it is i's next pair collision if
-    its own partner has not collided since; only otherwise is the neighbourhood scanned again.
+    its own partner has not collided since. Otherwise the runner-up's time still bounds every pair
+    collision i has not seen change, and the scan is deferred to it: the candidate becomes that
+    bound with no partner, a RESCAN event. 82-89 % of them are needless, since i collides first (3D
+    box at nu = 0.15 and 0.40, the thesis plates at t = 225); a crossing's layer merges with the
+    bound as with a candidate.
 
     Inlined into its callers: as a call it received ~100 words of array fields on the stack every
     time. Back to back: 1.04-1.08x in cache (3D N = 4000, 2D channel N = 1e4), 1.08-1.29x at
@@ -326,6 +330,12 @@ def predict(i, t, P, ev, cand_t, ncoll, cellc, chead, cnext, box, ncell, cellw, 
         # earliest of the others (any that moved since predicted with i themselves)
         cand_t[i, 0], ev[i, EV_CPARTNER], ev[i, EV_CPCOUNT] = cand_t[i, 1], c2, ev[i, EV_C2PCOUNT]
         cand_t[i, 1], ev[i, EV_C2PARTNER] = -INF, -1  # not known (-inf: no layer can claim it); a scan follows
+    elif layer == STALE and cand_t[i, 1] > t:
+        # the runner-up's partner has collided too (or it is only a bound), but its time still bounds
+        # every pair i has not seen change: the scan waits until then, as a RESCAN event, and is
+        # needless if i collides first
+        cand_t[i, 0], ev[i, EV_CPARTNER], ev[i, EV_CPCOUNT] = cand_t[i, 1], -1, 0
+        cand_t[i, 1], ev[i, EV_C2PARTNER] = -INF, -1
     elif layer >= 0 and (cp < 0 or ncoll[cp] == ev[i, EV_CPCOUNT]):
         tp, kp, tq, kq = _scan(i, t, x, y, z, vx, vy, vz, P, cellc, chead, cnext, ncell, wrap_cell, wrap_shift, dim,
                                g, layer)
@@ -336,7 +346,8 @@ def predict(i, t, P, ev, cand_t, ncoll, cellc, chead, cnext, box, ncell, cellw, 
         _set_candidate(i, 0, tp, kp, ev, cand_t, ncoll)
         _set_candidate(i, 1, tq, kq, ev, cand_t, ncoll)
     if cand_t[i, 0] < best:
-        best, kind, partner = cand_t[i, 0], PAIR, ev[i, EV_CPARTNER]
+        partner = ev[i, EV_CPARTNER]
+        best, kind = cand_t[i, 0], (PAIR if partner >= 0 else RESCAN)
     ev[i, EV_KIND] = kind
     ev[i, EV_PARTNER] = partner
     ev[i, EV_PCOUNT] = ncoll[partner] if kind == PAIR else 0
