@@ -126,3 +126,23 @@ def test_layer_merge_keeps_a_deferred_scans_bound(layer, expected):
     ev, cand_t, ncoll = row(2.0, -1, -INF, -1)
     _merge_layer(0, *layer, ev, cand_t, ncoll)
     assert candidates(ev, cand_t) == expected
+
+
+def test_crossing_drops_a_stale_candidate_before_it_merges_the_new_layer(system):
+    """At a crossing whose candidate's partner has collided since, the runner-up takes its place and
+    only the new layer is scanned, as if the stale event had come first."""
+    s = system
+    i = particle_with_two_candidates(s)
+    _, partner, second, partner2 = candidates(s.ev, s.cand_t, i)
+    s.ncoll[partner] += 1
+    ev, cand_t = s.ev.copy(), s.cand_t.copy()
+    layer = 2 * 1 + 1  # the upper layer along y
+    predict(i, s.t, *predict_args(s), layer)
+    crossed = candidates(s.ev, s.cand_t, i)
+    s.ev[:], s.cand_t[:] = ev, cand_t
+    s.cand_t[i] = second, -INF
+    s.ev[i, codes.EV_CPARTNER], s.ev[i, codes.EV_CPCOUNT] = partner2, s.ev[i, codes.EV_C2PCOUNT]
+    s.ev[i, codes.EV_C2PARTNER] = -1
+    predict(i, s.t, *predict_args(s), layer)  # the runner-up promoted by hand, then the layer
+    assert crossed == candidates(s.ev, s.cand_t, i)
+    assert crossed[1] != partner

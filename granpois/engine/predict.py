@@ -293,22 +293,39 @@ def _merge_layer(i, tp, kp, tq, kq, ev, cand_t, ncoll):
 
 
 @inlined
+def _drop_best(i, t, ev, cand_t, ncoll):
+    """i's best candidate's partner has collided since: the runner-up takes its place. Any pair whose
+    partner has moved since i's scans was predicted by that partner, with i; the rest collide no
+    earlier than the runner-up. So the runner-up is i's next pair collision if its own partner has
+    not collided either; if it has (or it is only a bound), its time is still a bound, and i's scan
+    waits until then: the candidate becomes that bound with no partner, a RESCAN event, needless if
+    i collides first. False if nothing bounds the rest (the runner-up not known): scan now."""
+    c2 = ev[i, EV_C2PARTNER]
+    if c2 >= 0 and ncoll[c2] == ev[i, EV_C2PCOUNT]:
+        cand_t[i, 0], ev[i, EV_CPARTNER], ev[i, EV_CPCOUNT] = cand_t[i, 1], c2, ev[i, EV_C2PCOUNT]
+    elif cand_t[i, 1] > t:
+        cand_t[i, 0], ev[i, EV_CPARTNER], ev[i, EV_CPCOUNT] = cand_t[i, 1], -1, 0
+    else:
+        return False
+    cand_t[i, 1], ev[i, EV_C2PARTNER] = -INF, -1  # not known (-inf: no layer can claim it)
+    return True
+
+
+@inlined
 def predict(i, t, P, ev, cand_t, ncoll, cellc, chead, cnext, box, ncell, cellw, walls, wrap_cell, wrap_shift, dim,
             g, layer):
     """Find particle i's next event at or after time t, store it in ev[i], return its time.
 
     The earliest pair collision found is kept as i's candidate (cand_t[i, 0], ev[i, EV_CPARTNER]) so
     that after a cell crossing (layer >= 0) only the cells it brought in are scanned: i's trajectory
-    has not changed, and the candidate still holds unless its partner collided since, in which case
-    the whole neighbourhood is scanned again. layer = -1: full scan (after a collision).
+    has not changed. layer = -1: full scan (after a collision).
 
-    The runner-up is kept too (cand_t[i, 1], ev[i, EV_C2PARTNER]; time -inf: not known). After a stale
-    event (layer = STALE: the candidate's partner collided first) it is i's next pair collision if
-    its own partner has not collided since. Otherwise the runner-up's time still bounds every pair
-    collision i has not seen change, and the scan is deferred to it: the candidate becomes that
-    bound with no partner, a RESCAN event. 82-89 % of them are needless, since i collides first (3D
-    box at nu = 0.15 and 0.40, the thesis plates at t = 225); a crossing's layer merges with the
-    bound as with a candidate.
+    The runner-up is kept too (cand_t[i, 1], ev[i, EV_C2PARTNER]; time -inf: not known). When the
+    candidate's partner has collided since -- at a stale event (layer = STALE) or a crossing -- the
+    runner-up takes its place or bounds the rest (`_drop_best`); only if it is not known is the whole
+    neighbourhood scanned again. 82-89 % of the deferred scans (RESCAN events) are needless, since i
+    collides first (3D box at nu = 0.15 and 0.40, the thesis plates at t = 225); a crossing's layer
+    merges with the bound as with a candidate.
 
     Inlined into its callers: as a call it received ~100 words of array fields on the stack every
     time. Back to back: 1.04-1.08x in cache (3D N = 4000, 2D channel N = 1e4), 1.08-1.29x at
@@ -324,27 +341,18 @@ def predict(i, t, P, ev, cand_t, ncoll, cellc, chead, cnext, box, ncell, cellw, 
             best, kind, partner = tau, k, code
     best += t
     cp = ev[i, EV_CPARTNER]
-    c2 = ev[i, EV_C2PARTNER]
-    if layer == STALE and c2 >= 0 and ncoll[c2] == ev[i, EV_C2PCOUNT]:
-        # the candidate's partner has collided since, but the runner-up still holds: it is the
-        # earliest of the others (any that moved since predicted with i themselves)
-        cand_t[i, 0], ev[i, EV_CPARTNER], ev[i, EV_CPCOUNT] = cand_t[i, 1], c2, ev[i, EV_C2PCOUNT]
-        cand_t[i, 1], ev[i, EV_C2PARTNER] = -INF, -1  # not known (-inf: no layer can claim it); a scan follows
-    elif layer == STALE and cand_t[i, 1] > t:
-        # the runner-up's partner has collided too (or it is only a bound), but its time still bounds
-        # every pair i has not seen change: the scan waits until then, as a RESCAN event, and is
-        # needless if i collides first
-        cand_t[i, 0], ev[i, EV_CPARTNER], ev[i, EV_CPCOUNT] = cand_t[i, 1], -1, 0
-        cand_t[i, 1], ev[i, EV_C2PARTNER] = -INF, -1
-    elif layer >= 0 and (cp < 0 or ncoll[cp] == ev[i, EV_CPCOUNT]):
-        tp, kp, tq, kq = _scan(i, t, x, y, z, vx, vy, vz, P, cellc, chead, cnext, ncell, wrap_cell, wrap_shift, dim,
-                               g, layer)
-        _merge_layer(i, tp, kp, tq, kq, ev, cand_t, ncoll)
-    else:
+    scan = layer
+    if layer != -1 and cp >= 0 and ncoll[cp] != ev[i, EV_CPCOUNT] and not _drop_best(i, t, ev, cand_t, ncoll):
+        scan = -1
+    if scan == -1:
         tp, kp, tq, kq = _scan(i, t, x, y, z, vx, vy, vz, P, cellc, chead, cnext, ncell, wrap_cell, wrap_shift, dim,
                                g, -1)
         _set_candidate(i, 0, tp, kp, ev, cand_t, ncoll)
         _set_candidate(i, 1, tq, kq, ev, cand_t, ncoll)
+    elif scan >= 0:
+        tp, kp, tq, kq = _scan(i, t, x, y, z, vx, vy, vz, P, cellc, chead, cnext, ncell, wrap_cell, wrap_shift, dim,
+                               g, layer)
+        _merge_layer(i, tp, kp, tq, kq, ev, cand_t, ncoll)
     if cand_t[i, 0] < best:
         partner = ev[i, EV_CPARTNER]
         best, kind = cand_t[i, 0], (PAIR if partner >= 0 else RESCAN)
