@@ -257,8 +257,9 @@ def render(suites: dict) -> str:
              ] + targets(suites) + ["", "## Goals", ""] + goals(suites) + [
              "", "The issue's speed goal against the peer code (1.5x) is not measured by these suites: the peer is "
              "built and run outside this repository; its back-to-back ratios, session by session, are in the table "
-             "of the last section, with a summary under it (session 10: at the bar, 1.48-1.84x in 12 runs, but not "
-             "robustly above it against the peers' quiet rates; **not met**)."]
+             "of the last section, with a summary under it (session 11, on a new machine of the kind: 1.33-2.03x "
+             "Cell at nu = 0.15, median 1.90x, ten runs of eleven above the bar, and 1.60-2.19x Single at nu = 0.40, "
+             "median 1.80x, all eleven above it; on the quiet machine 1.84-1.99x and 1.70-2.01x: **met**)."]
     for name in ("engine_speed", "startup", "scaling", "thesis_run", "speed_error"):
         lines += ["", f"## {TITLES[name]}", ""]
         if name not in suites:

@@ -571,8 +571,8 @@ def _tc_fraction_check(omega_tc: float) -> Check:
                  "TC2, whose 5 % allows for non-Poissonian free times), +3 standard errors. The elastic share itself "
                  "runs 5-7 % below the Poisson value at omega t_c = 0.01: free times under ~0.03/omega (a flight "
                  "shorter than d) are rarer than exponential (0.95 / 0.97 / 0.99 of it below 0.005 / 0.01 / "
-                 "0.02/omega, from 8e5 logged free times), since the partner just left still screens part of the "
-                 "path. Exact part: the rule's count must equal the count of collisions whose partners' previous "
+                 "0.02/omega, from 8e5 logged free times), likely because the partner just left still screens "
+                 "part of the path. Exact part: the rule's count must equal the count of collisions whose partners' previous "
                  "logged collisions lie within t_c (else inf)").judge()
 
 
