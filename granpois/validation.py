@@ -572,8 +572,8 @@ def _tc_fraction_check(omega_tc: float) -> Check:
                  "runs 5-7 % below the Poisson value at omega t_c = 0.01: free times under ~0.03/omega (a flight "
                  "shorter than d) are rarer than exponential (0.95 / 0.97 / 0.99 of it below 0.005 / 0.01 / "
                  "0.02/omega, from 8e5 logged free times), likely because the partner just left still screens "
-                 "part of the path. Exact part: the rule's count must equal the count of collisions whose partners' previous "
-                 "logged collisions lie within t_c (else inf)").judge()
+                 "part of the path. Exact part: the rule's count must equal the count of collisions whose "
+                 "partners' previous logged collisions lie within t_c (else inf)").judge()
 
 
 def _tc_count_from_log(log: np.ndarray, last: np.ndarray, t_c: float) -> int:
@@ -765,8 +765,9 @@ def check_thesis_validation_case() -> Check:
                  drift_err, 0.0, 3 * drift_err,
                  "no published number to compare with (the thesis matched a curve of Alam & Chikkadi 2010 to "
                  "0.1 %, which we do not have): E(t) must settle before half the run, and the means of the two "
-                 "halves of the steady window must agree within 3 standard errors; run to t = 600, not the "
-                 "config's 200, since E(t) fluctuates on scales of 10-20 time units").judge()
+                 "halves of the steady window must agree within 3 standard errors; run to "
+                 f"t = {THESIS_T_END:g}, not the config's t = 200, since E(t) fluctuates on scales of "
+                 "10-20 time units").judge()
 
 
 FRAME_CASE = "configs/demo.toml"
