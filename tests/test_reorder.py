@@ -39,3 +39,24 @@ def test_renumbering_leaves_the_trajectory_bitwise_unchanged(name):
     np.testing.assert_array_equal(plain.acc, sorted_.acc)
     # ids stay consistent: per-particle collision counts follow the particle
     np.testing.assert_array_equal(plain.ncoll, sorted_.ncoll[np.argsort(sorted_.pid)])
+
+
+@pytest.mark.parametrize("name", ["channel", "periodic3d"])
+def test_renumbering_stores_each_tile_of_cells_as_one_run_of_slots(name):
+    """After a renumbering every tile of TILE^dim cells holds a contiguous run of slots, the tiles
+    and the cells inside each in row-major order (in plain row-major cell order the 3^dim block of
+    a scan is scattered over one run per row of cells, and no tile is one run)."""
+    from granpois.engine.reorder import TILE, reorder
+
+    s = initial_system(from_dict(CASES[name]))
+    advance(*s.kernel_args(), math.inf, 20000, 2**62)  # mix the lattice's storage order
+    reorder(s.P, s.ev, s.cand_t, s.ncoll, s.rapid, s.image, s.cellc, s.chead, s.cnext, s.cprev, s.event_t, s.pid,
+            s.ncell)
+    c = s.cellc[:, :s.dim]
+    tiles = -(-s.ncell[:s.dim] // TILE)
+    tile = np.ravel_multi_index(tuple((c // TILE).T[::-1]), tuple(tiles[::-1]))  # x fastest
+    inner = np.ravel_multi_index(tuple((c % TILE).T[::-1]), (TILE,) * s.dim)
+    assert np.all(np.diff(tile) >= 0)  # one run per tile, in tile order
+    same_tile = np.diff(tile) == 0
+    assert np.all(np.diff(inner)[same_tile] >= 0)  # row-major inside a tile
+    assert len(np.unique(tile)) >= 4  # several tiles were occupied

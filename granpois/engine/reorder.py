@@ -4,6 +4,16 @@ Particles drift away from the order they were stored in, and beyond the L2 cache
 neighbour costs a dependent memory load. Every so many events the loop renumbers all particles by
 cell (a stable counting sort) and rewrites every index that points at a particle. `pid` maps slots
 to the original particle ids, so frames and messages keep the ids of the initial state.
+
+The cells are taken in tiles of TILE^dim (row-major inside a tile, the tiles row-major), not in
+plain row-major order: a scan's 3^dim block then lies in 1 to 2^dim tiles (3.4 on average in 3D),
+whose particles are each a short run of slots, where in row-major order its particles sit in 9
+runs, one per row of 3 cells (in 3D ~1 particle each), so every small per-particle array (links,
+counters, times, event rows) costs a cache line per row. Back to back, fixed collisions, the same
+trajectory: 1.03-1.11x (median 1.06x) in the 3D box of N = 125000 at nu = 0.15, 1.07-1.08x in the
+2D channel of N = 1e6 at nu = 0.1, 1.02-1.11x (median 1.03x) on the thesis plates from t = 225.
+Tiles of 2 or 8 measured the same as 4 within the noise; a Morton (Z-order) sort 0.95-0.98x of the
+tiles on the plates.
 """
 
 import numpy as np
@@ -13,22 +23,37 @@ from .cells import cell_insert, flat_cell
 from .codes import EV_C2PARTNER, EV_CPARTNER, EV_KIND, EV_PARTNER, PAIR
 
 
+TILE = 4  # cells per tile side: a tile of 4^3 cells holds ~18 spheres in the 3D box at nu = 0.15
+
+
+@njit(cache=True)
+def tile_order(cx, cy, cz, ncell):
+    """Rank of cell (cx, cy, cz) in the renumbering order: tile by tile, row-major inside each."""
+    tiles0 = (ncell[0] + TILE - 1) // TILE
+    tiles1 = (ncell[1] + TILE - 1) // TILE
+    tile = cx // TILE + tiles0 * (cy // TILE + tiles1 * (cz // TILE))
+    if ncell[2] == 1:  # 2D
+        return tile * TILE * TILE + cx % TILE + TILE * (cy % TILE)
+    return tile * TILE ** 3 + cx % TILE + TILE * (cy % TILE + TILE * (cz % TILE))
+
+
 @njit(cache=True)
 def cell_order(cellc, ncell):
-    """perm[new] = old: particles sorted by flat cell index, stable (counting sort)."""
+    """perm[new] = old: particles sorted by their cells' tile order, stable (counting sort)."""
     n = cellc.shape[0]
-    ncells = ncell[0] * ncell[1] * ncell[2]
-    start = np.zeros(ncells + 1, dtype=np.int64)
-    flat = np.empty(n, dtype=np.int64)
+    tiles = ((ncell[0] + TILE - 1) // TILE) * ((ncell[1] + TILE - 1) // TILE) * ((ncell[2] + TILE - 1) // TILE)
+    ranks = tiles * TILE ** (2 if ncell[2] == 1 else 3)
+    start = np.zeros(ranks + 1, dtype=np.int64)
+    key = np.empty(n, dtype=np.int64)
     for i in range(n):
-        flat[i] = flat_cell(cellc[i, 0], cellc[i, 1], cellc[i, 2], ncell)
-        start[flat[i] + 1] += 1
-    for c in range(ncells):
+        key[i] = tile_order(cellc[i, 0], cellc[i, 1], cellc[i, 2], ncell)
+        start[key[i] + 1] += 1
+    for c in range(ranks):
         start[c + 1] += start[c]
     perm = np.empty(n, dtype=np.int64)
     for i in range(n):
-        perm[start[flat[i]]] = i
-        start[flat[i]] += 1
+        perm[start[key[i]]] = i
+        start[key[i]] += 1
     return perm
 
 
