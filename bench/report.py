@@ -257,9 +257,9 @@ def render(suites: dict) -> str:
              ] + targets(suites) + ["", "## Goals", ""] + goals(suites) + [
              "", "The issue's speed goal against the peer code (1.5x) is not measured by these suites: the peer is "
              "built and run outside this repository; its back-to-back ratios, session by session, are in the table "
-             "of the last section, with a summary under it (session 11, on a new machine of the kind: 1.33-2.03x "
-             "Cell at nu = 0.15, median 1.90x, ten runs of eleven above the bar, and 1.60-2.19x Single at nu = 0.40, "
-             "median 1.80x, all eleven above it; on the quiet machine 1.84-1.99x and 1.70-2.01x: **met**)."]
+             "of the last section, with a summary under it (session 12, on session 11's machine: 1.75-2.57x "
+             "Cell at nu = 0.15, median 1.98x, and 1.74-2.07x Single at nu = 0.40, median 2.01x, all ten runs above "
+             "the bar; session 11: medians 1.90x and 1.80x, on the quiet machine 1.84-1.99x and 1.70-2.01x: **met**)."]
     for name in ("engine_speed", "startup", "scaling", "thesis_run", "speed_error"):
         lines += ["", f"## {TITLES[name]}", ""]
         if name not in suites:
