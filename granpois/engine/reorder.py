@@ -41,8 +41,7 @@ def tile_order(cx, cy, cz, ncell):
 def cell_order(cellc, ncell):
     """perm[new] = old: particles sorted by their cells' tile order, stable (counting sort)."""
     n = cellc.shape[0]
-    tiles = ((ncell[0] + TILE - 1) // TILE) * ((ncell[1] + TILE - 1) // TILE) * ((ncell[2] + TILE - 1) // TILE)
-    ranks = tiles * TILE ** (2 if ncell[2] == 1 else 3)
+    ranks = tile_order(ncell[0] - 1, ncell[1] - 1, ncell[2] - 1, ncell) + 1  # the last cell ranks last
     start = np.zeros(ranks + 1, dtype=np.int64)
     key = np.empty(n, dtype=np.int64)
     for i in range(n):
