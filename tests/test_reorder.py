@@ -44,8 +44,8 @@ def test_renumbering_leaves_the_trajectory_bitwise_unchanged(name):
 @pytest.mark.parametrize("name", ["channel", "periodic3d"])
 def test_renumbering_stores_each_tile_of_cells_as_one_run_of_slots(name):
     """After a renumbering every tile of TILE^dim cells holds a contiguous run of slots, the tiles
-    and the cells inside each in row-major order (in plain row-major cell order the 3^dim block of
-    a scan is scattered over one run per row of cells, and no tile is one run)."""
+    and the cells inside each in row-major order (in plain row-major cell order a tile's particles
+    are spread over one run per row of its cells, and the first assertion fails)."""
     from granpois.engine.reorder import TILE, reorder
 
     s = initial_system(from_dict(CASES[name]))
