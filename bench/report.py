@@ -259,7 +259,11 @@ def render(suites: dict) -> str:
              "built and run outside this repository; its back-to-back ratios, session by session, are in the table "
              "of the last section, with a summary under it (session 12, on session 11's machine: 1.75-2.57x "
              "Cell at nu = 0.15, median 1.98x, and 1.74-2.07x Single at nu = 0.40, median 2.01x, all ten runs above "
-             "the bar; session 11: medians 1.90x and 1.80x, on the quiet machine 1.84-1.99x and 1.70-2.01x: **met**)."]
+             "the bar; session 11: medians 1.90x and 1.80x, on the quiet machine 1.84-1.99x and 1.70-2.01x: **met**).",
+             "", "The growth goal (ns per event at most 1.5x from N = 1e3 to 1e6) is beyond the fastest peer too: its "
+             "cost per collision grows 3.8x over the same decades here. Why an exact event-driven code in one process "
+             "cannot hold 1.5x on this machine is set out under 'Why no exact scheme in one process holds 1.5x here' "
+             "in the record below."]
     for name in ("engine_speed", "startup", "scaling", "thesis_run", "speed_error"):
         lines += ["", f"## {TITLES[name]}", ""]
         if name not in suites:
