@@ -304,6 +304,7 @@ def thesis_frame_cost(frames: int = 3) -> dict:
     cpu = time.process_time()
     for k in range(1, frames + 1):
         run._write_frame(float(k))  # frames project the state; nothing moves, so any t >= 0 will do
+    run.flush_frames()  # into run.h5, as a run does before its next checkpoint
     cpu = (time.process_time() - cpu) / frames
     return {"N": run.system.n, "cpu_s": cpu, "bytes": ((run.dir / "run.h5").stat().st_size - size0) / frames}
 

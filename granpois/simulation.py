@@ -67,6 +67,7 @@ class Run:
         self.system = system
         self.driver = driver  # next_frame, next_checkpoint, sum_x0, wall_s, finished
         self._signal = None
+        self._frames = None  # the h5md.FrameBuffer of frames not yet in run.h5, made on the first frame
 
     # --- construction ------------------------------------------------------------------
     @classmethod
@@ -141,16 +142,24 @@ class Run:
         return out
 
     def _write_frame(self, t: float) -> None:
+        """Project the state to t into a frame; it reaches run.h5 with the next flush (h5md.FrameBuffer)."""
         from .io import h5md
 
+        if self._frames is None:
+            self._frames = h5md.FrameBuffer(self.dir / "run.h5")
         s = self.system
         r, image = s.positions_at(t)
         particles = {"position": r, "velocity": s.velocities_at(t), "image": image.astype(np.int32)}
-        h5md.append_frame(self.dir / "run.h5", int(s.counts[codes.C_EVENTS]), t, particles, self.observables(t))
+        self._frames.add(int(s.counts[codes.C_EVENTS]), t, particles, self.observables(t))
+
+    def flush_frames(self) -> None:
+        if self._frames is not None:
+            self._frames.flush()
 
     def _checkpoint(self) -> Path:
         from .io import checkpoint
 
+        self.flush_frames()  # first: run.h5 must hold every frame up to the checkpoint a resume starts from
         return checkpoint.write(self.dir, self.system, self.driver)
 
     # --- the loop ---------------------------------------------------------------------------
@@ -220,6 +229,8 @@ class Run:
                     elif status == codes.ST_NO_EVENTS:
                         reason = "no events"
                         break
+                    if self._frames is not None:
+                        self._frames.flush_if_older()
                     if time.monotonic() - last_wall_ckpt >= cfg.checkpoint_wall_s:
                         self._save(start_wall)
                         last_wall_ckpt = time.monotonic()
@@ -241,6 +252,7 @@ class Run:
         finally:
             for sig, handler in old.items():
                 signal.signal(sig, handler)
+            self.flush_frames()  # after an engine error too: the frames before it are good
         return reason
 
     def _save(self, start_wall: float) -> None:

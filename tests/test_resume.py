@@ -10,6 +10,7 @@ import h5py
 import numpy as np
 import pytest
 
+from h5files import assert_same_datasets
 from granpois.config import from_dict
 from granpois.io import checkpoint
 from granpois.simulation import EXIT_INTERRUPTED, Run
@@ -104,12 +105,11 @@ def _resume_and_compare(run_dir, reference):
                          text=True, timeout=300)
     assert res.returncode == 0, res.stderr
     assert_same_state(final_state(reference), final_state(run_dir))
-    with h5py.File(run_dir / "run.h5") as f, h5py.File(reference / "run.h5") as g:
-        np.testing.assert_array_equal(f["particles/all/position/time"][()], g["particles/all/position/time"][()])
-        np.testing.assert_array_equal(f["particles/all/position/value"][-1], g["particles/all/position/value"][-1])
+    assert_same_datasets(reference / "run.h5", run_dir / "run.h5")  # every frame and observable sample
 
 
-LONG = {**KEYS, "t_end": 400.0, "checkpoint_dt": 20.0, "frame_dt": 5.0}
+# Long enough (~4 s) that a signal sent once the run has passed t = 25 or 45 finds it still running
+LONG = {**KEYS, "t_end": 2000.0, "checkpoint_dt": 20.0, "frame_dt": 5.0}
 
 
 @pytest.fixture(scope="module")
@@ -131,7 +131,7 @@ def test_signal_checkpoints_exits_75_and_resumes_bitwise(long_reference, tmp_pat
     assert proc.returncode == EXIT_INTERRUPTED, err
     assert "granpois resume" in err
     t_stop = Run.open(run_dir).system.t
-    assert 25.0 <= t_stop < 400.0
+    assert 25.0 <= t_stop < LONG["t_end"]
     _resume_and_compare(run_dir, long_reference)
 
 

@@ -3,14 +3,19 @@
 Layout: /h5md (version, creator), /particles/all/{position,velocity,image}/{step,time,value} with
 value shaped (frames, N, dim), /particles/all/box (dimension, boundary per axis, edges),
 /observables/<name>/{step,time,value}, /parameters (config TOML, hash, seed, version as attributes).
-The file is opened for each write and closed again, so a killed run leaves it consistent up to the
-last complete frame; `truncate_after` drops frames newer than the checkpoint a resume starts from.
+A run keeps its frames in a FrameBuffer and appends them together, in one opening of the file, before
+every checkpoint, every few seconds of wall time and when they fill FLUSH_BYTES: per frame, opening
+the file and resizing its 48 datasets costs ~15 ms, more than the engine's work between two frames of
+a small system. The file is closed after each flush, so a killed run leaves it consistent up to its
+last flush; the frames it loses are all newer than the last checkpoint, and a resume, which drops
+frames newer than the checkpoint it starts from (`truncate_after`), writes them again.
 HDF5 file locking is off for the writer: a researcher reading run.h5 during a run must not make the
 run fail to open its own file (readers may see the frame being appended as incomplete).
 """
 
 from __future__ import annotations
 
+import time as clock
 from pathlib import Path
 
 import h5py
@@ -21,6 +26,8 @@ from .. import __version__
 SCHEMA = "granpois-run"
 SCHEMA_VERSION = 1
 PARTICLE_GROUPS = ("position", "velocity", "image")
+FLUSH_BYTES = 32 * 2**20  # frames held in memory at most (a frame of N = 123759 spheres is 7.1 MiB)
+FLUSH_AGE_S = 5.0  # wall seconds a frame waits at most, so a reader of a live run.h5 sees it soon
 
 
 def _series(parent: h5py.Group, name: str, shape: tuple, dtype) -> None:
@@ -58,22 +65,63 @@ def create(path: Path, *, n: int, dim: int, edges, walls, observables: dict, par
             params.attrs[key] = value
 
 
-def _append(group: h5py.Group, step: int, time: float, value) -> None:
-    k = group["time"].shape[0]
-    for name in ("step", "time", "value"):
-        group[name].resize(k + 1, axis=0)
-    group["step"][k] = step
-    group["time"][k] = time
-    group["value"][k] = value
+def _append(group: h5py.Group, steps: np.ndarray, times: np.ndarray, values: np.ndarray) -> None:
+    """Append len(steps) samples to an H5MD element: each dataset resized once, written as one slab."""
+    k, n = group["time"].shape[0], len(steps)
+    for name, data in (("step", steps), ("time", times), ("value", values)):
+        dataset = group[name]
+        dataset.resize(k + n, axis=0)
+        dataset[k:k + n] = data
+
+
+def append_frames(path: Path, frames: list) -> None:
+    """Append frames, each (step, time, particles, observables), in one opening of the file;
+    particles maps position/velocity/image -> (N, dim) arrays, observables name -> value."""
+    if not frames:
+        return
+    steps = np.array([frame[0] for frame in frames], dtype=np.int64)
+    times = np.array([frame[1] for frame in frames], dtype=np.float64)
+    with h5py.File(path, "a", locking=False) as f:
+        for column, parent in ((2, f["particles/all"]), (3, f["observables"])):
+            for name in frames[0][column]:
+                _append(parent[name], steps, times, np.stack([frame[column][name] for frame in frames]))
 
 
 def append_frame(path: Path, step: int, time: float, particles: dict, observables: dict) -> None:
-    """Append one frame: particles maps position/velocity/image -> (N, dim) arrays."""
-    with h5py.File(path, "a", locking=False) as f:
-        for name, value in particles.items():
-            _append(f["particles/all"][name], step, time, value)
-        for name, value in observables.items():
-            _append(f["observables"][name], step, time, value)
+    """Append one frame (see append_frames)."""
+    append_frames(path, [(step, time, particles, observables)])
+
+
+class FrameBuffer:
+    """A run's frames held in memory until `flush` appends them to run.h5 together.
+
+    `add` flushes once the frames held reach max_bytes; the run calls `flush` before each checkpoint
+    (so run.h5 always holds every frame up to the checkpoint) and `flush_if_older` between chunks.
+    """
+
+    def __init__(self, path: Path, max_bytes: int | None = None, max_age_s: float | None = None):
+        self.path = Path(path)
+        self.max_bytes = FLUSH_BYTES if max_bytes is None else max_bytes
+        self.max_age_s = FLUSH_AGE_S if max_age_s is None else max_age_s
+        self.frames: list = []
+        self.nbytes = 0
+        self.oldest = 0.0  # clock.monotonic() when the oldest frame held was added
+
+    def add(self, step: int, time: float, particles: dict, observables: dict) -> None:
+        if not self.frames:
+            self.oldest = clock.monotonic()
+        self.frames.append((step, time, particles, observables))
+        self.nbytes += sum(np.asarray(v).nbytes for v in (*particles.values(), *observables.values()))
+        if self.nbytes >= self.max_bytes:
+            self.flush()
+
+    def flush_if_older(self) -> None:
+        if self.frames and clock.monotonic() - self.oldest >= self.max_age_s:
+            self.flush()
+
+    def flush(self) -> None:
+        append_frames(self.path, self.frames)
+        self.frames, self.nbytes = [], 0
 
 
 def truncate_after(path: Path, time: float) -> int:
