@@ -174,6 +174,7 @@ def box_case(name: str, dim: int, n: int) -> dict:
 TC_CASE = dict(config="configs/bimodality_nu0.3.toml", set=dict(e_n=0.7, L_W=1.0), t_end=300.0)  # N = 509
 TC_VALUES = (1e-9, 1e-6, 1e-5, 1e-4, 1e-3, 3e-3, 1e-2, 3e-2)
 TC_RELAX, TC_MEASURE, TC_SAMPLE_DT, TC_BLOCKS = 50.0, 300.0, 1.0, 10
+TC_REPEATS = 3  # each window's CPU (~1.5 s) is the least of this many runs of it: one alone varied +-30 %
 TC_OBSERVABLES = ("E", "U", "omega", "dissipation")
 
 
@@ -227,13 +228,14 @@ def knob_tc() -> dict:
 
     start = initial_system(load_config(TC_CASE))
     advance(*start.kernel_args(), TC_CASE["t_end"], 10**12, 2**62)
-    rows = []
+    rows, relaxed = [], {}
     for t_c in TC_VALUES:
         s = copy_system(start)
         s.params[codes.P_TC] = t_c
         row = {"t_c": t_c, "N": s.n}
         try:
             advance(*s.kernel_args(), s.t + TC_RELAX, 10**12, 2**62)
+            relaxed[t_c] = copy_system(s)
             c0 = s.counts.copy()
             series, cpu = box_samples(s, TC_MEASURE, TC_SAMPLE_DT)
         except RuntimeError as exc:
@@ -245,8 +247,15 @@ def knob_tc() -> dict:
         for k, x in series.items():
             row[k], row[k + "_err"] = batch_mean(x, TC_BLOCKS)
         rows.append(row)
-        print(f"  t_c = {t_c:g}: {row['cpu_per_time'] * 1e3:.1f} ms CPU per unit time, omega t_c = "
-              f"{row['omega'] * t_c:.3g}, TC-elastic {row['tc_elastic_fraction']:.3g}", flush=True)
+    for _ in range(TC_REPEATS - 1):  # every window again, in rounds over all t_c so that drift hits each alike
+        for row in rows:
+            if "failed" not in row:
+                cpu = box_samples(copy_system(relaxed[row["t_c"]]), TC_MEASURE, TC_SAMPLE_DT)[1]
+                row["cpu_per_time"] = min(row["cpu_per_time"], cpu / TC_MEASURE)
+    for row in rows:
+        if "failed" not in row:
+            print(f"  t_c = {row['t_c']:g}: {row['cpu_per_time'] * 1e3:.1f} ms CPU per unit time, omega t_c = "
+                  f"{row['omega'] * row['t_c']:.3g}, TC-elastic {row['tc_elastic_fraction']:.3g}", flush=True)
     ref = rows[0]
     for r in rows[1:]:
         if "failed" in r or "failed" in ref:
@@ -254,7 +263,8 @@ def knob_tc() -> dict:
         r["speedup"] = ref["cpu_per_time"] / r["cpu_per_time"]
         for k in TC_OBSERVABLES:
             r[k + "_bias"], r[k + "_bias_err"] = relative_bias(r[k], r[k + "_err"], ref[k], ref[k + "_err"])
-    return {"case": TC_CASE, "t_from": TC_CASE["t_end"], "relax": TC_RELAX, "measure": TC_MEASURE, "rows": rows}
+    return {"case": TC_CASE, "t_from": TC_CASE["t_end"], "relax": TC_RELAX, "measure": TC_MEASURE, "rows": rows,
+            "repeats": TC_REPEATS}
 
 
 FRAME_CASE = {**LAW_CASES["2D channel"], "t_end": 700.0}

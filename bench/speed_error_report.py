@@ -93,7 +93,9 @@ def tc_section(tc: dict) -> list[str]:
              "collisions per particle and unit time, dissipation = energy lost per particle and unit time (in the "
              "steady state it equals the power of gravity, g U). The TC rule makes a collision elastic when a partner "
              "collided less than t_c ago (about 1 - exp(-2 ω t_c) of them if collisions were Poissonian; clusters "
-             "make it more). Biases against t_c = 1e-9 (the default), with the batch-means errors of both.", ""]
+             "make it more). Biases against t_c = 1e-9 (the default), with the batch-means errors of both. CPU: "
+             + (f"the least of {tc['repeats']} runs of the measured window (the same trajectory each time)."
+                if tc.get("repeats", 1) > 1 else "one run of the measured window."), ""]
     lines += table(["t_c", "ω t_c", "TC-elastic fraction", "ms CPU per time unit", "events/collision", "speed-up"]
                    + [f"bias {v}" for v in TC_NAMES.values()], rows)
     if ok:
@@ -125,8 +127,9 @@ def frames_section(fr: dict) -> list[str]:
         f"A frame of the chapter-5 system (N = {th['N']}) costs {th['cpu_s'] * 1e3:.3g} ms CPU and "
         f"{th['bytes'] / 2**20:.1f} MiB on disk (written for real into run.h5): "
         f"{th['cpu_s'] / cost['cpu_per_frame']:.2g} x the small channel's frame for {th['N'] / fr['N']:.0f} x the "
-        f"particles. Through the two: {fixed * 1e3:.3g} ms per frame plus {per * 1e6:.2g} µs per particle, so below "
-        f"N ~ {fixed / per:.1g} most of a frame's cost is fixed."]
+        + (f"particles. Through the two: {fixed * 1e3:.3g} ms per frame plus {per * 1e6:.2g} µs per particle, so below "
+           f"N ~ {fixed / per:.1g} most of a frame's cost is fixed." if fixed > 0 else
+           f"particles: no fixed cost per frame resolved, {th['cpu_s'] / th['N'] * 1e6:.2g} µs per particle.")]
 
 
 def n_section(kn: dict) -> list[str]:

@@ -245,6 +245,17 @@ def test_render_speed_error():
     assert "**10 ms per frame** (N = 1486)" in text and "6 x the small channel's frame for 83 x the particles" in text
     # (60 - 10) ms over 122273 particles: 0.41 us each, 9.4 ms fixed; equal at N ~ 2e4
     assert "9.39 ms per frame plus 0.41 µs per particle, so below N ~ 2e+04" in text
+    assert "CPU: one run of the measured window." in text  # an older result, without repeats
+
+
+def test_render_speed_error_frame_cost_without_a_fixed_part():
+    suite = speed_error_suite()
+    frames = suite["knobs"]["frame_dt"]
+    frames["cost"]["cpu_per_frame"] = 0.0001  # 0.1 ms at N = 1486, 60 ms at 123759: the line meets N = 0 below 0
+    suite["knobs"]["t_c"]["repeats"] = 3
+    text = report.render({"speed_error": suite})
+    assert "CPU: the least of 3 runs of the measured window" in text
+    assert "no fixed cost per frame resolved, 0.48 µs per particle." in text and "most of a frame's cost" not in text
 
 
 def test_law_summary_prefactor():
