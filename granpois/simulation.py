@@ -117,10 +117,12 @@ class Run:
         return run
 
     # --- output ---------------------------------------------------------------------------
-    def observables(self, t: float) -> dict:
+    def observables(self, t: float, projected: tuple | None = None) -> dict:
+        """The observables at t; `projected` = (positions, images, velocities) at t if the caller has them
+        (a frame does: projecting the state costs more than the rest of a small system's frame)."""
         s, dim = self.system, self.system.dim
-        v = s.velocities_at(t)
-        x_unwrapped = s.unwrapped_positions_at(t)[:, 0]
+        r, image, v = projected if projected is not None else (*s.positions_at(t), s.velocities_at(t))
+        x_unwrapped = r[:, 0] + image[:, 0] * s.box[0]
         acc, counts = s.acc, s.counts
         out = {
             "kinetic_energy": 0.5 * float(np.sum(v * v)),
@@ -149,8 +151,9 @@ class Run:
             self._frames = h5md.FrameBuffer(self.dir / "run.h5")
         s = self.system
         r, image = s.positions_at(t)
-        particles = {"position": r, "velocity": s.velocities_at(t), "image": image.astype(np.int32)}
-        self._frames.add(int(s.counts[codes.C_EVENTS]), t, particles, self.observables(t))
+        v = s.velocities_at(t)
+        particles = {"position": r, "velocity": v, "image": image.astype(np.int32)}
+        self._frames.add(int(s.counts[codes.C_EVENTS]), t, particles, self.observables(t, (r, image, v)))
 
     def flush_frames(self) -> None:
         if self._frames is not None:
