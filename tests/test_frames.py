@@ -1,6 +1,6 @@
 """Frames reach run.h5 in batches (h5md.FrameBuffer): the same file as one frame at a time, every frame
-up to a checkpoint on disk before the checkpoint, few openings of the file per run."""
-
+up to a checkpoint on disk before the checkpoint, few openings of the file per run, and a resume that
+cuts back what a flush killed midway left behind."""
 import h5py
 import numpy as np
 import pytest
@@ -111,3 +111,20 @@ def test_a_run_opens_run_h5_once_per_checkpoint_not_once_per_frame(tmp_path, mon
     nonempty = [n for n in batches if n]
     assert sum(nonempty) == 61  # frames at t = 0, 0.5, ..., 30
     assert nonempty == [1, 14, 14, 14, 14, 4]  # frame 0 with checkpoint 0, then one batch per checkpoint
+
+
+def test_resume_drops_what_a_flush_killed_midway_left_behind(tmp_path):
+    # SIGKILL during a flush can leave datasets resized but not written (zero-filled: times fall back
+    # to 0) and elements of different lengths. Resume must cut every element back to the frames of
+    # its checkpoint, all alike, and the run must then end as one never killed.
+    run_dir = tmp_path / "run"
+    Run.create(from_dict({**KEYS, "t_end": 14.0}), run_dir).advance(quiet=True)
+    reference = tmp_path / "reference.h5"
+    reference.write_bytes((run_dir / "run.h5").read_bytes())
+    with h5py.File(run_dir / "run.h5", "a") as f:
+        f["particles/all/position/step"].resize(33, axis=0)  # a batch of 4 begun: step and time resized,
+        f["particles/all/position/time"].resize(33, axis=0)  # the values not yet
+        f["observables/kinetic_energy/value"].resize(31, axis=0)  # only this one dataset
+    reopened = Run.open(run_dir)
+    assert reopened.system.t == 14.0 and reopened.dropped_frames == 4
+    assert_same_datasets(reference, run_dir / "run.h5")

@@ -124,18 +124,28 @@ class FrameBuffer:
         self.frames, self.nbytes = [], 0
 
 
+def _complete_samples(group: h5py.Group, time: float) -> int:
+    """How many of the element's samples are complete and not later than `time`: the leading run of
+    increasing times up to `time`, within the length of each of its datasets. A run killed during a
+    flush may leave a dataset resized but not yet written (its tail zero-filled, so times fall back)."""
+    times = group["time"][()]
+    later = np.flatnonzero((times > time) | (np.diff(times, prepend=-np.inf) <= 0))
+    keep = int(later[0]) if len(later) else len(times)
+    return min(keep, group["step"].shape[0], group["value"].shape[0])
+
+
 def truncate_after(path: Path, time: float) -> int:
-    """Drop frames and observable samples later than `time`; returns how many frames were dropped."""
+    """Drop frames and observable samples later than `time` (and any a killed flush left incomplete);
+    returns how many frames were dropped. Every element keeps the same number of samples."""
     with h5py.File(path, "a", locking=False) as f:
-        dropped = 0
         groups = [f["particles/all"][name] for name in PARTICLE_GROUPS]
         groups += [f["observables"][name] for name in f["observables"]]
+        keep = min(_complete_samples(group, time) for group in groups)
+        dropped = 0
         for group in groups:
-            times = group["time"][()]
-            keep = int(np.searchsorted(times, time, side="right"))
-            if keep < len(times):
-                dropped = max(dropped, len(times) - keep)
-                for name in ("step", "time", "value"):
+            dropped = max(dropped, max(group[name].shape[0] for name in ("step", "time", "value")) - keep)
+            for name in ("step", "time", "value"):
+                if group[name].shape[0] != keep:
                     group[name].resize(keep, axis=0)
         return dropped
 
