@@ -1,6 +1,7 @@
 """Frames reach run.h5 in batches (h5md.FrameBuffer): the same file as one frame at a time, every frame
 up to a checkpoint on disk before the checkpoint, few openings of the file per run, and a resume that
 cuts back what a flush killed midway left behind."""
+
 import h5py
 import numpy as np
 import pytest
