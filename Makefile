@@ -24,20 +24,20 @@ demo: $(STAMP)
 	@echo "plots:"
 	$(BIN)/granpois plot runs/demo
 
-## test: the test suite (a few minutes; long physics runs are behind the 'slow' marker)
+## test: the test suite (~4 min; the longest physics check is behind the 'validate' marker)
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
-## test-slow: the long physics runs only
+## test-slow: the long physics checks that make test leaves out (pytest -m validate; ~2 min)
 test-slow: $(STAMP)
-	$(BIN)/python -m pytest -q -m slow
+	$(BIN)/python -m pytest -q -m validate
 
 ## test-slurm: sweeps as SLURM job arrays on a real single-node SLURM started on localhost (root;
 ## installs Debian's slurm-wlm and munge if absent; about 1-2 minutes, plus the install)
 test-slurm: $(STAMP)
 	$(BIN)/python -m pytest -q -m slurm tests/test_slurm.py
 
-## validate: every physics check against theory; writes docs/VALIDATION.md (about 10-30 minutes)
+## validate: every physics check against theory; writes docs/VALIDATION.md (about 4 minutes)
 validate: $(STAMP)
 	$(BIN)/granpois validate --report docs/VALIDATION.md
 

@@ -193,7 +193,7 @@ for _dim, _n in ((2, 1000), (3, 2000)):
         def _make(dim=_dim, nu=_nu, n=_n):
             return _frequency_check(dim, nu, n)
         _make.__name__ = f"check_collision_frequency_{_dim}d_nu{_nu}"
-        check(quick=(_nu == 0.15))(_make)
+        check(quick=True)(_make)
 
 
 def _pressure_check(dim: int, nu: float, n: int, against: str) -> Check:
@@ -220,7 +220,7 @@ for _dim, _n in ((2, 1000), (3, 2000)):
         def _make(dim=_dim, n=_n, against=_against):
             return _pressure_check(dim, 0.3, n, against)
         _make.__name__ = f"check_{_prefix}_{_dim}d"
-        check(quick=(_dim == 2 and _against == "identity"))(_make)
+        check(quick=True)(_make)
 
 
 def _kurtosis_check(dim: int, n: int, snapshots: int) -> Check:
@@ -246,12 +246,12 @@ def check_maxwell_kurtosis_2d() -> Check:
     return _kurtosis_check(2, 1000, 200)
 
 
-@check(quick=False)
+@check(quick=True)
 def check_maxwell_kurtosis_3d() -> Check:
     return _kurtosis_check(3, 2000, 200)
 
 
-@check(quick=False)
+@check(quick=True)
 def check_wall_contact() -> Check:
     """Elastic smooth walls, g = 0: the pressure on the walls equals the bulk pressure at the centre."""
     keys = dict(geometry="channel", nu=0.15, W_d=60.0, L_W=1.0, e_n=1.0, e_w=1.0, beta_w=-1.0, g=0.0, t_c=0.0)
@@ -343,22 +343,22 @@ def check_haff_2d() -> Check:
     return _haff_check(2, 220, 0.1, 0.9, 20, 5.0, 40.0)
 
 
-@check(quick=False)
+@check(quick=True)
 def check_haff_time_2d() -> Check:
     return _haff_check(2, 220, 0.1, 0.9, 20, 5.0, 40.0, form="time")
 
 
-@check(quick=False)
+@check(quick=True)
 def check_haff_time_3d() -> Check:
     return _haff_check(3, 1100, 0.1, 0.9, 20, 5.0, 40.0, form="time")
 
 
-@check(quick=False)
+@check(quick=True)
 def check_haff_3d() -> Check:
     return _haff_check(3, 1100, 0.1, 0.9, 20, 5.0, 40.0)
 
 
-@check(quick=False)
+@check(quick=True)
 def check_haff_2d_dilute_strong() -> Check:
     return _haff_check(2, 650, 0.01, 0.5, 20, 5.0, 30.0)
 
@@ -389,19 +389,19 @@ def _sonine_check(dim: int, n: int, nu: float, e: float, replicas: int, tau_lo: 
                  + why).judge()
 
 
-@check(quick=False)
+@check(quick=True)
 def check_sonine_a2_2d() -> Check:
     return _sonine_check(2, 650, 0.01, 0.5, 20, 10.0, 30.0)
 
 
-@check(quick=False)
+@check(quick=True)
 def check_sonine_a2_3d() -> Check:
     # a2 = 0.052. 60 replicas: with 20 the replica spread itself is uncertain by ~16 %, and two runs of
     # the same 20 seeds on different cell grids gave 0.053 and 0.044 (120 replicas: 0.049 +- 0.0012)
     return _sonine_check(3, 1000, 0.01, 0.5, 60, 10.0, 30.0)
 
 
-@check(quick=False)
+@check(quick=True)
 def check_sonine_a2_3d_e09() -> Check:
     # a2 = -0.0146: 8 replicas x 100 snapshots x 4000 spheres = 3.2e6 samples (anchors K1 asks >= 2e6)
     return _sonine_check(3, 4000, 0.01, 0.9, 8, 10.0, 110.0, absolute=(
@@ -457,7 +457,7 @@ def _weighted_fit(columns, values, errors):
     return cov @ (A.T @ (w * values)), np.sqrt(np.diag(cov))
 
 
-@check(quick=False)
+@check(quick=True)
 def check_poiseuille_bimodality() -> Check:
     """The temperature has a local minimum at the centre: T/T_c = 1 + a y*^2 - b y*^4 with a > 0."""
     y, f, e, lam, t_c, _ = _poiseuille()
@@ -475,7 +475,7 @@ def check_poiseuille_bimodality() -> Check:
                  "§4.3 P2 (i)); measured is its significance a/sigma_a, passing at >= 5", one_sided=True).judge()
 
 
-@check(quick=False)
+@check(quick=True)
 def check_poiseuille_momentum_balance() -> Check:
     """The total shear stress (kinetic + collisional, per bin) against g times the integrated density."""
     y, f, e, lam, _, _ = _poiseuille()
@@ -590,7 +590,7 @@ for _wtc in (0.01, 0.1):
     def _make(wtc=_wtc):
         return _tc_fraction_check(wtc)
     _make.__name__ = f"check_tc_fraction_wtc{_wtc}"
-    check(quick=(_wtc == 0.1))(_make)
+    check(quick=True)(_make)
 
 
 def _pile(t_c: float) -> System:
@@ -600,7 +600,7 @@ def _pile(t_c: float) -> System:
     return initial_system(from_dict(keys))
 
 
-@check(quick=False)
+@check(quick=True)
 def check_collapse() -> Check:
     """t_c = 0: a dense e = 0.3 channel collapses and is detected; t_c > 0 runs 1e7 events."""
     from .engine.loop import advance
@@ -647,7 +647,7 @@ def _exact_root(f0: float, b: float, v2: float) -> float:
         return float(f0 / (-b + disc.sqrt())) if disc >= 0 else math.inf
 
 
-@check(quick=False)
+@check(quick=True)
 def check_roots_high_precision() -> Check:
     """The engine's pair root against a 50-digit root of its own coefficients on 1e6 near-contact pairs."""
     from .engine.roots import pair_time
@@ -693,7 +693,7 @@ def _min_gap(r: np.ndarray, box: np.ndarray) -> float:
     return worst
 
 
-@check(quick=False)
+@check(quick=True)
 def check_dense_inelastic_stress_run() -> Check:
     """nu = 0.7, e_n = 0.3, gravity, rough-ish walls, TC on: 2e7 events with no past event, no overlap
     beyond 1e-9 d (the engine stops at the first), the ledgers closed."""
@@ -735,7 +735,7 @@ THESIS_CASE = "configs/validation_2d.toml"
 THESIS_T_END = 600.0
 
 
-@check(quick=False)
+@check(quick=True)
 def check_thesis_validation_case() -> Check:
     """Thesis §2.6: E(t) of the nu = 0.565, N = 900 channel reaches a steady state; its value and when."""
     import tempfile
@@ -775,7 +775,7 @@ FRAME_RUN = dict(t_end=3000.0, frame_dt=2.0)
 FRAME_FROM = 300.0
 
 
-@check(quick=False)
+@check(quick=True)
 def check_comoving_frame_statistics() -> Check:
     """The co-moving frame against the lab frame over a long driven run: Q, U_0, T_0 the same."""
     import tempfile
