@@ -62,12 +62,14 @@ class Run:
     """A run directory and its live engine state."""
 
     def __init__(self, run_dir: Path, config: Config, system, driver: dict):
+        from .io import h5md
+
         self.dir = Path(run_dir)
         self.config = config
         self.system = system
         self.driver = driver  # next_frame, next_checkpoint, sum_x0, wall_s, finished
         self._signal = None
-        self._frames = None  # the h5md.FrameBuffer of frames not yet in run.h5, made on the first frame
+        self._frames = h5md.FrameBuffer(self.dir / "run.h5")  # frames not yet in run.h5
 
     # --- construction ------------------------------------------------------------------
     @classmethod
@@ -145,10 +147,6 @@ class Run:
 
     def _write_frame(self, t: float) -> None:
         """Project the state to t into a frame; it reaches run.h5 with the next flush (h5md.FrameBuffer)."""
-        from .io import h5md
-
-        if self._frames is None:
-            self._frames = h5md.FrameBuffer(self.dir / "run.h5")
         s = self.system
         r, image = s.positions_at(t)
         v = s.velocities_at(t)
@@ -156,8 +154,7 @@ class Run:
         self._frames.add(int(s.counts[codes.C_EVENTS]), t, particles, self.observables(t, (r, image, v)))
 
     def flush_frames(self) -> None:
-        if self._frames is not None:
-            self._frames.flush()
+        self._frames.flush()
 
     def _checkpoint(self) -> Path:
         from .io import checkpoint
@@ -232,8 +229,7 @@ class Run:
                     elif status == codes.ST_NO_EVENTS:
                         reason = "no events"
                         break
-                    if self._frames is not None:
-                        self._frames.flush_if_older()
+                    self._frames.flush_if_older()
                     if time.monotonic() - last_wall_ckpt >= cfg.checkpoint_wall_s:
                         self._save(start_wall)
                         last_wall_ckpt = time.monotonic()

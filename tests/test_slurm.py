@@ -30,12 +30,12 @@ pytestmark = pytest.mark.slurm
 
 TOOLS = ("munged", "slurmctld", "slurmd", "sbatch", "squeue", "scontrol", "scancel", "sinfo")
 
-# t_end: each point runs ~6 s, so the signals below find the tasks running
-SWEEP = """geometry = "channel"
+T_END = 12000  # each point runs ~6 s, so the signals below find the tasks running
+SWEEP = f"""geometry = "channel"
 nu = 0.1
 W_d = 30.0
 L_W = 1.0
-t_end = 12000.0
+t_end = {T_END}
 frame_dt = 5.0
 checkpoint_dt = 100.0
 
@@ -199,7 +199,7 @@ def _final(run_dir: Path):
 def _running_with_progress(sweep_dir: Path, name: str) -> bool:
     """The point's engine has started (its log has the start line) and its runner holds the lock."""
     log = sweep_dir / name / "log.txt"
-    return log.exists() and "t = 0 -> 12000" in log.read_text() and sw.is_locked(sweep_dir / name)
+    return log.exists() and f"t = 0 -> {T_END}" in log.read_text() and sw.is_locked(sweep_dir / name)
 
 
 def test_job_array_survives_cancel_and_time_limit_signal_and_ends_as_direct_runs(cluster, tmp_path):
@@ -223,7 +223,7 @@ def test_job_array_survives_cancel_and_time_limit_signal_and_ends_as_direct_runs
     info = cluster.job(f"{job}_1")
     assert info["JobState"] == "FAILED" and info["ExitCode"] == "75:0", info
     state = sw.read_state(sweep_dir / names[1])
-    assert state["state"] == "interrupted" and 0 < state["t"] < 12000, state
+    assert state["state"] == "interrupted" and 0 < state["t"] < T_END, state
     cluster.run("scontrol", "requeue", f"{job}_1")
     cluster.run("scontrol", "update", f"JobId={job}_1", "StartTime=now")  # a requeued job waits ~2 min otherwise
 
@@ -253,7 +253,7 @@ def test_job_array_survives_cancel_and_time_limit_signal_and_ends_as_direct_runs
     for task in (1, 2):
         assert "exit code 75" in outputs[task] and "restart 1" in outputs[task]
         t_resumed = float(re.search(r"resuming from checkpoint.h5 at t = ([0-9.e+-]+)", outputs[task]).group(1))
-        assert 0 < t_resumed < 12000
+        assert 0 < t_resumed < T_END
     assert "time limit near; checkpointed, requeueing" in outputs[2]
     slurm_s = time.monotonic() - start
 

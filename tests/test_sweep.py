@@ -282,8 +282,8 @@ def test_top_level_make_sweep_target_delegates(tmp_path):
 def test_an_interrupted_sweep_continues_where_it_stopped(tmp_path):
     """Ctrl-C on `make -j2` (SIGINT to the process group) checkpoints both running points; the next make
     resumes them, and they end bitwise where runs never interrupted end."""
-    # t_end: long enough that both points are still running when they are caught (~3 s each)
-    base = TINY.replace("W_d = 10.0", "W_d = 30.0").replace("t_end = 5.0", "t_end = 6000.0").replace(
+    t_end = 6000  # long enough that both points are still running when they are caught (~3 s each)
+    base = TINY.replace("W_d = 10.0", "W_d = 30.0").replace("t_end = 5.0", f"t_end = {t_end}").replace(
         "frame_dt = 1.0", "frame_dt = 5.0\ncheckpoint_dt = 100.0")
     path = write(tmp_path, base + "[sweep]\ne_n = [0.9, 0.95]\n")
     out = tmp_path / "sw"
@@ -294,7 +294,7 @@ def test_an_interrupted_sweep_continues_where_it_stopped(tmp_path):
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline:  # both engines are advancing (past frame 0)
         logs = [(out / n / "log.txt").read_text() if (out / n / "log.txt").exists() else "" for n in names]
-        if all("t = 0 -> 6000" in text for text in logs):
+        if all(f"t = 0 -> {t_end}" in text for text in logs):
             break
         time.sleep(0.1)
     time.sleep(0.5)
@@ -308,7 +308,7 @@ def test_an_interrupted_sweep_continues_where_it_stopped(tmp_path):
         time.sleep(0.1)
     rows = sw.status(out)
     assert [s.state for s in rows] == ["checkpointed", "checkpointed"], stderr
-    assert all(0 < s.t < 6000 and "SIGINT during run" in s.detail for s in rows)
+    assert all(0 < s.t < t_end and "SIGINT during run" in s.detail for s in rows)
     assert "interrupted (SIGINT)" in stderr
     # a runner killed outright leaves 'running' in point.toml, but nobody holds the lock any more
     sw.write_state(out / names[0], {**sw.read_state(out / names[0]), "state": "running"})
