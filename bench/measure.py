@@ -28,9 +28,9 @@ WARMUP_COLLISIONS_PER_PARTICLE = 2.0
 SLICE_EVENTS = 10**5  # events per advance call: the clock is read between calls only
 
 
-def engine_bytes(args: tuple) -> int:
-    """Bytes of the engine state: every array argument of advance (System.kernel_args())."""
-    return sum(a.nbytes for a in args if isinstance(a, np.ndarray))
+def engine_bytes(arrays) -> int:
+    """Bytes of the engine state: every array of the System (System.arrays(), the bundles' arrays)."""
+    return sum(a.nbytes for a in arrays if isinstance(a, np.ndarray))
 
 
 def peak_rss_bytes() -> int:
@@ -56,7 +56,7 @@ def warm_up(system, collisions_per_particle: float) -> None:
 
     target = int(collisions_per_particle * system.n)
     while system.counts[codes.C_PAIR] < target:
-        status, _ = advance(*system.kernel_args(), math.inf, 10**6, target)
+        status, _ = advance(system.state, math.inf, 10**6, target)
         check_status(status)
 
 
@@ -70,7 +70,7 @@ def time_slice(system, seconds: float) -> dict:
     wall = cpu = 0.0
     while wall < seconds:
         w, p = time.perf_counter(), time.process_time()
-        status, _ = advance(*system.kernel_args(), math.inf, SLICE_EVENTS, 2**62)
+        status, _ = advance(system.state, math.inf, SLICE_EVENTS, 2**62)
         wall += time.perf_counter() - w
         cpu += time.process_time() - p
         check_status(status)
@@ -113,7 +113,7 @@ def _load_kernels() -> None:
     from granpois.state import initial_system
 
     s = initial_system(from_dict(dict(geometry="periodic", dim=3, nu=0.1, W_d=6.0, L_W=1.0, D_W=1.0)))
-    advance(*s.kernel_args(), math.inf, 10, 2**62)
+    advance(s.state, math.inf, 10, 2**62)
 
 
 def measure_case(spec: dict) -> dict:
@@ -127,7 +127,7 @@ def measure_case(spec: dict) -> dict:
     warm_up(system, spec.get("warmup", WARMUP_COLLISIONS_PER_PARTICLE))
     warmup_s = time.perf_counter() - tick
     slices = [time_slice(system, spec.get("seconds", SECONDS)) for _ in range(spec.get("repeats", REPEATS))]
-    nbytes = engine_bytes(system.kernel_args())
+    nbytes = engine_bytes(system.arrays().values())
     return {"N": system.n, "dim": system.dim, "geometry": cfg.geometry, "nu": cfg.nu_realised, "e_n": cfg.e_n,
             "cells": [int(c) for c in system.ncell[:system.dim]], "build_s": build_s, "warmup_s": warmup_s,
             "t_after": system.t, "engine_bytes": nbytes, "engine_bytes_per_particle": nbytes / system.n,

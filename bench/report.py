@@ -74,7 +74,7 @@ def engine_speed(d: dict) -> list[str]:
             f"{d['repeats']} x {d['seconds']:g} s timed; rates are medians of the repeats. Ratios are to the baseline's "
             f"median over its two measurements (first and last in the run; the second ran at "
             f"{d['baseline_drift']:.2f} x the first). Memory: engine state = sum of the nbytes of the arrays in "
-            f"`System.kernel_args()` per particle; peak RSS is the whole process (Python, numpy, numba and "
+            f"`System.arrays()` per particle; peak RSS is the whole process (Python, numpy, numba and "
             f"the compiled kernels are ~{mib(_median_rss0(d))} before the case is built). Spread = (max - min) / "
             f"median of the repeats' events/s. CSV: `bench/results/engine_speed.csv`.", ""] + table(
         ["case", "N", "nu", "collisions/s", "events/s", "events/collision", "ns/event", "ratio events/s",

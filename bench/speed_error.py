@@ -147,7 +147,7 @@ def box_series(dim: int, n: int, samples: int, sample_dt: float) -> tuple[object
     s = equilibrated_box(dim, n)
     rows = [(s.t, int(s.counts[codes.C_PAIR]), time.process_time())]
     for _ in range(samples):
-        status, _ = advance(*s.kernel_args(), s.t + sample_dt, 10**12, 2**62)
+        status, _ = advance(s.state, s.t + sample_dt, 10**12, 2**62)
         check_status(status)
         rows.append((s.t, int(s.counts[codes.C_PAIR]), time.process_time()))
     return s, np.array(rows)
@@ -203,7 +203,7 @@ def box_samples(s, duration: float, dt: float) -> tuple[dict, float]:
     for _ in range(int(round(duration / dt))):
         pairs0 = int(s.counts[codes.C_PAIR])
         loss0 = s.acc[codes.A_ELOSS_PAIR] + s.acc[codes.A_ELOSS_WALL]
-        status, _ = advance(*s.kernel_args(), s.t + dt, 10**12, 2**62)
+        status, _ = advance(s.state, s.t + dt, 10**12, 2**62)
         check_status(status)
         v = s.velocities_at(s.t)
         series["E"].append(float((v * v).sum()) / (s.dim * n))
@@ -227,14 +227,14 @@ def knob_tc() -> dict:
     from granpois.state import initial_system
 
     start = initial_system(load_config(TC_CASE))
-    advance(*start.kernel_args(), TC_CASE["t_end"], 10**12, 2**62)
+    advance(start.state, TC_CASE["t_end"], 10**12, 2**62)
     rows, relaxed = [], {}
     for t_c in TC_VALUES:
         s = copy_system(start)
         s.params[codes.P_TC] = t_c
         row = {"t_c": t_c, "N": s.n}
         try:
-            advance(*s.kernel_args(), s.t + TC_RELAX, 10**12, 2**62)
+            advance(s.state, s.t + TC_RELAX, 10**12, 2**62)
             relaxed[t_c] = copy_system(s)
             c0 = s.counts.copy()
             series, cpu = box_samples(s, TC_MEASURE, TC_SAMPLE_DT)
@@ -336,7 +336,7 @@ def omega_at(dim: int, n: int) -> dict:
     omegas, cpu = [], time.process_time()
     for _ in range(N_BLOCKS):
         t0, c0 = s.t, int(s.counts[codes.C_PAIR])
-        status, _ = advance(*s.kernel_args(), math.inf, 10**12, c0 + N_PAIRS // N_BLOCKS)
+        status, _ = advance(s.state, math.inf, 10**12, c0 + N_PAIRS // N_BLOCKS)
         check_status(status)
         omegas.append(2.0 * (int(s.counts[codes.C_PAIR]) - c0) / (n * (s.t - t0)))
     cpu = time.process_time() - cpu

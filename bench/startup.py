@@ -24,7 +24,7 @@ COMPILE = ("import time; t0 = time.monotonic();"
            "from granpois.config import from_dict; from granpois.state import initial_system;"
            "from granpois.engine.loop import advance; t1 = time.monotonic();"
            "s = initial_system(from_dict(dict(geometry='channel', nu=0.1, W_d=10.0, L_W=1.0)));"
-           "advance(*s.kernel_args(), 1.0, 10, 2**62); print(t1 - t0, time.monotonic() - t1)")
+           "advance(s.state, 1.0, 10, 2**62); print(t1 - t0, time.monotonic() - t1)")
 
 
 def wall(cmd: list[str], env: dict | None = None) -> float:

@@ -209,7 +209,7 @@ class Run:
                     t_ckpt = drv["next_checkpoint"] * cfg.checkpoint_dt
                     t_stop = min(t_frame, t_ckpt, t_end)
                     tick = time.monotonic()
-                    status, n = kernel(*s.kernel_args(), t_stop, chunk, max_pairs)
+                    status, n = kernel(s.state, t_stop, chunk, max_pairs)
                     elapsed = time.monotonic() - tick
                     chunk = int(min(max(chunk * min(4.0, CHUNK_WALL_S / max(elapsed, 1e-6)), 1000), 10**8))
                     if status >= 10:

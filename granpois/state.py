@@ -1,9 +1,8 @@
-"""The live engine state: struct-of-arrays the kernels read and write, and how it is first built.
+"""The live engine state: the arrays the kernels read and write, who owns them, how they are first built.
 
-`System` is a plain container of numpy arrays (no jitclass): everything `advance` reads, so that a
-checkpoint of these arrays resumes bit for bit. Shapes: P (N, 8) particle table (see engine.codes),
-ev (N, 7) event rows and cand_t (N, 2) the times of the two pair candidates, image (N, 3) periodic image counts, cellc (N, 3) cell coordinates; geometry
-arrays box, ncell, cellw, walls have 3 entries (the z entry unused in 2D).
+`System` owns every array of the engine (no jitclass) and hands them to the kernels as the bundles
+of engine.bundles (`System.state`), so a checkpoint of these arrays resumes bit for bit. Shapes are
+listed in engine.bundles; the geometry arrays have 3 entries (the z entry unused in 2D).
 """
 
 from __future__ import annotations
@@ -16,11 +15,12 @@ import numpy as np
 
 from .config import Config
 from .engine import codes
+from .engine.bundles import ARRAYS, CALENDAR_ARRAYS, State, build
 from .errors import ConfigError
 
-# Numerical guards (documented in the README): collisions deeper than OVERLAP_TOL are an error;
-# a particle with more than COLLAPSE_COUNT consecutive collisions each within COLLAPSE_DT of the
-# previous is in inelastic collapse (simulated time has stalled around it).
+# Numerical guards (docs/engine.md): collisions deeper than OVERLAP_TOL are an error; a particle with
+# more than COLLAPSE_COUNT consecutive collisions each within COLLAPSE_DT of the previous is in
+# inelastic collapse (simulated time has stalled around it).
 OVERLAP_TOL = 1e-8
 COLLAPSE_DT = 1e-12
 COLLAPSE_COUNT = 10000
@@ -29,9 +29,7 @@ SORT_MIN_N = 4096  # below this the particle table fits in L2 and renumbering bu
 SORT_EVENTS_PER_PARTICLE = 20
 FRAME_CHECK_MIN_EVENTS = 1000  # a check of the co-moving frame costs O(N): at most one per N events
 
-CALENDAR = ("run_key", "run_id", "event_t", "bucket", "chunk", "cal", "cal_t")  # engine/calendar.py
-ARRAYS = ("P", "ev", "cand_t", "ncoll", "rapid", "image", "cellc", "chead", "cnext", "cprev", *CALENDAR, "pid",
-          "box", "ncell", "cellw", "walls", "wrap_cell", "wrap_shift", "params", "acc", "counts", "info", "log")
+CALENDAR = CALENDAR_ARRAYS  # the calendar's arrays (engine/calendar.py), by name
 
 
 HUGE_PAGE = 1 << 21  # bytes in an x86-64 transparent huge page
@@ -134,17 +132,10 @@ class System:
     def t(self) -> float:
         return float(self.acc[codes.A_TNOW])
 
-    def kernel_args(self) -> tuple:
-        """The leading arguments of engine.loop.advance, in order."""
-        return (self.P, self.ev, self.cand_t, self.ncoll, self.rapid, self.image, self.cellc, self.chead, self.cnext,
-                self.cprev, self.run_key, self.run_id, self.event_t, self.bucket, self.chunk, self.cal, self.cal_t,
-                self.pid, self.box, self.ncell, self.cellw, self.walls, self.wrap_cell, self.wrap_shift, self.dim,
-                self.params, self.acc, self.counts, self.info, self.log)
-
-    def predict_args(self) -> tuple:
-        return (self.P, self.ev, self.cand_t, self.ncoll, self.cellc, self.chead, self.cnext, self.box, self.ncell,
-                self.cellw, self.walls, self.wrap_cell, self.wrap_shift, self.dim, self.params, self.run_key,
-                self.run_id, self.event_t, self.bucket, self.chunk, self.cal, self.cal_t)
+    @property
+    def state(self) -> State:
+        """The bundles the kernels take (engine.bundles), over this System's arrays (not copied)."""
+        return build(self.arrays(), self.dim)
 
     # --- projections to a sample time: read-only, the stored state is not moved --------------
     # They return rows in original particle order (row k = particle k of the initial state),
@@ -359,8 +350,9 @@ def from_particles(config: Config, positions: np.ndarray, velocities: np.ndarray
     del P, acc, ev, box, ncell, cellw, walls, wrap_cell, wrap_shift
     pack(arrays)  # the dict holds the only references: the peak is one copy, not two
     system = System(dim=dim, **arrays)
-    build_cells(system.P, system.cellc, system.chead, system.cnext, system.cprev, system.ncell, system.cellw, dim)
-    predict_all(*system.predict_args(), t0)
+    state = system.state
+    build_cells(state.particles, state.cells, state.geometry)
+    predict_all(state, t0)
     return system
 
 

@@ -140,7 +140,7 @@ def advance(system: System, t_stop: float = math.inf, max_events: int = NO_LIMIT
     """One call of the event loop on `system`: (status, events processed). No status checking."""
     from .engine.loop import advance as _advance
 
-    status, n_events = _advance(*system.kernel_args(), float(t_stop), int(max_events), int(max_pairs))
+    status, n_events = _advance(system.state, float(t_stop), int(max_events), int(max_pairs))
     return int(status), int(n_events)
 
 

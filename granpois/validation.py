@@ -64,7 +64,7 @@ def _advance(s: System, t_stop: float = math.inf, pairs: int | None = None, max_
     from .engine.loop import advance
 
     target = 2**62 if pairs is None else int(s.counts[codes.C_PAIR]) + int(pairs)
-    status, n = advance(*s.kernel_args(), t_stop, max_events, target)
+    status, n = advance(s.state, t_stop, max_events, target)
     if status >= 10:
         raise RuntimeError(f"engine status {codes.STATUS_NAMES.get(status, status)} at t = {s.t}")
     return status
@@ -606,10 +606,10 @@ def check_collapse() -> Check:
     from .engine.loop import advance
 
     s = _pile(0.0)
-    status, n = advance(*s.kernel_args(), math.inf, 5 * 10**7, 2**62)
+    status, n = advance(s.state, math.inf, 5 * 10**7, 2**62)
     detected = status == codes.ST_COLLAPSE
     s2 = _pile(1e-4)
-    status2, n2 = advance(*s2.kernel_args(), math.inf, 10**7, 2**62)
+    status2, n2 = advance(s2.state, math.inf, 10**7, 2**62)
     survived = status2 == codes.ST_MAX_EVENTS and n2 == 10**7
     return Check("collapse", "2D channel nu = 0.6, W = 12, e_n = 0.3, e_w = 0.5, beta_w = 0.5, g = 1",
                  f"t_c = 0: stopped after {n} events ({codes.STATUS_NAMES.get(status)}); "
@@ -705,7 +705,7 @@ def check_dense_inelastic_stress_run() -> Check:
     box = np.asarray(s.box[: s.dim])
     gaps, status, done = [], 0, 0
     for _ in range(20):  # 20 legs; the state between legs is sampled for the closest pair
-        status, n = advance(*s.kernel_args(), math.inf, STRESS_EVENTS // 20, 2**62)
+        status, n = advance(s.state, math.inf, STRESS_EVENTS // 20, 2**62)
         done += n
         if status >= 10:
             break

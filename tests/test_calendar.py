@@ -10,14 +10,14 @@ import pytest
 
 from granpois.engine.calendar import (BIN_SORT_MAX, BUCKET_EVENTS, CUR, DELTA, NFREE, SIZE, _sort_run, bucket_of,
                                       cal_build, cal_first, cal_push, cal_reschedule_top, new_calendar)
-from granpois.state import CALENDAR
+from granpois.engine.bundles import Calendar
 
 
 def _calendar(times):
     c = new_calendar(len(times))
     c["event_t"][:] = times
-    arrays = [c[name] for name in CALENDAR]
-    cal_build(*arrays)
+    arrays = Calendar(**c)
+    cal_build(arrays)
     return c, arrays
 
 
@@ -27,7 +27,7 @@ def _drive(n, steps, seed, scale=1.0, inf_share=0.0, partner_share=0.4, arrays=N
     c, arrays = arrays or _calendar(rng.exponential(scale, n))
     times, now = c["event_t"], 0.0
     for _ in range(steps):
-        h = cal_first(*arrays)
+        h = cal_first(arrays)
         if not np.isfinite(times).any():
             assert h == -1
             return c, now
@@ -38,9 +38,9 @@ def _drive(n, steps, seed, scale=1.0, inf_share=0.0, partner_share=0.4, arrays=N
             j = int(rng.integers(n))
             if j != i:  # sometimes into the current bucket, sometimes far beyond the buckets' reach
                 cal_push(j, np.inf if rng.random() < inf_share else now + rng.exponential(scale) *
-                         rng.choice([0.001, 1.0, 10.0, 1000.0]), *arrays)
+                         rng.choice([0.001, 1.0, 10.0, 1000.0]), arrays)
         ti = np.inf if rng.random() < inf_share else now + rng.exponential(scale) * rng.choice([0.0, 0.01, 1, 3, 50])
-        cal_reschedule_top(i, ti, *arrays)
+        cal_reschedule_top(i, ti, arrays)
     return c, now
 
 
@@ -58,7 +58,7 @@ def test_the_width_adapts_to_the_time_scale_without_changing_the_order():
         rng = np.random.default_rng(4)
         c, arrays = _calendar(rng.exponential(scale, 2000))
         c["cal_t"][DELTA] *= 1e4 if scale > 1 else 1e-4  # a width far off: rebuilt to the event rate's
-        cal_build(*arrays)
+        cal_build(arrays)
         c, now = _drive(2000, 60000, 2, scale=scale, arrays=(c, arrays))
         per_bucket = c["cal_t"][DELTA] * 60000 / now  # events per bucket at the run's mean rate
         assert BUCKET_EVENTS / 8 < per_bucket < 8 * BUCKET_EVENTS, per_bucket
@@ -78,8 +78,8 @@ def test_bucket_bounds_are_exact():
 
 def test_a_nan_time_comes_first():
     c, arrays = _calendar(np.linspace(1.0, 2.0, 50))
-    cal_push(7, np.nan, *arrays)  # the loop must meet it at once, to stop with its error
-    h = cal_first(*arrays)
+    cal_push(7, np.nan, arrays)  # the loop must meet it at once, to stop with its error
+    h = cal_first(arrays)
     assert c["run_id"][h] == 7 and np.isnan(c["run_key"][h])
 
 
@@ -90,15 +90,15 @@ def test_stale_entries_never_fill_the_calendar():
     n = 64
     c, arrays = _calendar(rng.exponential(1.0, n))
     for _ in range(200000):
-        h = cal_first(*arrays)
+        h = cal_first(arrays)
         i, t = c["run_id"][h], c["run_key"][h]
         assert t == c["event_t"].min()
         # (numba does not check bounds: a pool or run overrun would show here first)
         assert c["cal"][NFREE] >= 0 and c["cal"][SIZE] <= len(c["run_key"])
         for j in rng.integers(n, size=3):
             if j != i:
-                cal_push(int(j), t + rng.exponential(1.0), *arrays)
-        cal_reschedule_top(i, t + rng.exponential(1.0), *arrays)
+                cal_push(int(j), t + rng.exponential(1.0), arrays)
+        cal_reschedule_top(i, t + rng.exponential(1.0), arrays)
 
 
 @pytest.mark.parametrize("outlier", [False, True])
@@ -138,12 +138,12 @@ def test_far_times_come_back_from_the_overflow_without_rebuilds():
     c, arrays = _calendar(far(n))
     cur, times, now = c["cal"][CUR], c["event_t"], 0.0
     for step in range(80000):
-        h = cal_first(*arrays)
+        h = cal_first(arrays)
         # (the first ~20000 events: the width adapts from the dense start to the steady rate)
         assert step < 20000 or c["cal"][CUR] >= cur, f"rebuilt at step {step}"
         cur = c["cal"][CUR]
         i, t = c["run_id"][h], c["run_key"][h]
         assert t == times[i] == times.min() and t >= now
         now = t
-        cal_reschedule_top(i, t + far(1)[0], *arrays)
+        cal_reschedule_top(i, t + far(1)[0], arrays)
     assert c["cal"][CUR] > 4 * (len(c["bucket"]) - 1)  # the buckets went round several times since

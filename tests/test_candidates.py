@@ -56,9 +56,6 @@ def test_layer_merge_keeps_an_unknown_runner_up_unknown():
     assert candidates(ev, cand_t) == (1.0, 5, 2.0, 1)
 
 
-def predict_args(s):
-    return (s.P, s.ev, s.cand_t, s.ncoll, s.cellc, s.chead, s.cnext, s.box, s.ncell, s.cellw, s.walls, s.wrap_cell,
-            s.wrap_shift, s.dim, s.params[codes.P_G])
 
 
 @pytest.fixture
@@ -82,7 +79,7 @@ def test_stale_event_takes_the_runner_up_while_it_holds(system):
     i = particle_with_two_candidates(s)
     best, partner, second, partner2 = candidates(s.ev, s.cand_t, i)
     s.ncoll[partner] += 1  # the candidate's partner has collided with someone else
-    t = predict(i, s.t, *predict_args(s), codes.STALE)
+    t = predict(i, s.t, s.state, codes.STALE)
     assert candidates(s.ev, s.cand_t, i) == (second, partner2, -INF, -1)
     assert t <= second
     assert s.ev[i, codes.EV_PCOUNT] == s.ncoll[partner2] or s.ev[i, codes.EV_KIND] != codes.PAIR
@@ -97,7 +94,7 @@ def test_stale_event_defers_its_scan_to_the_runner_ups_time_when_that_has_collid
     _, partner, second, partner2 = candidates(s.ev, s.cand_t, i)
     s.ncoll[partner] += 1
     s.ncoll[partner2] += 1
-    t = predict(i, s.t, *predict_args(s), codes.STALE)
+    t = predict(i, s.t, s.state, codes.STALE)
     assert candidates(s.ev, s.cand_t, i) == (second, -1, -INF, -1)  # a bound with no partner
     assert t <= second
     assert s.ev[i, codes.EV_KIND] in (codes.RESCAN, codes.WALL, codes.CROSS)
@@ -110,9 +107,9 @@ def test_stale_event_scans_at_once_when_nothing_bounds_the_others(system):
     partner = s.ev[i, codes.EV_CPARTNER]
     s.cand_t[i, 1], s.ev[i, codes.EV_C2PARTNER] = -INF, -1  # the runner-up is not known
     s.ncoll[partner] += 1
-    predict(i, s.t, *predict_args(s), codes.STALE)
+    predict(i, s.t, s.state, codes.STALE)
     stale = candidates(s.ev, s.cand_t, i)
-    predict(i, s.t, *predict_args(s), -1)  # a full scan from the same state
+    predict(i, s.t, s.state, -1)  # a full scan from the same state
     assert stale == candidates(s.ev, s.cand_t, i)
     assert stale[3] != -1 or stale[2] == INF  # a scan knows its runner-up
 
@@ -137,12 +134,12 @@ def test_crossing_drops_a_stale_candidate_before_it_merges_the_new_layer(system)
     s.ncoll[partner] += 1
     ev, cand_t = s.ev.copy(), s.cand_t.copy()
     layer = 2 * 1 + 1  # the upper layer along y
-    predict(i, s.t, *predict_args(s), layer)
+    predict(i, s.t, s.state, layer)
     crossed = candidates(s.ev, s.cand_t, i)
     s.ev[:], s.cand_t[:] = ev, cand_t
     s.cand_t[i] = second, -INF
     s.ev[i, codes.EV_CPARTNER], s.ev[i, codes.EV_CPCOUNT] = partner2, s.ev[i, codes.EV_C2PCOUNT]
     s.ev[i, codes.EV_C2PARTNER] = -1
-    predict(i, s.t, *predict_args(s), layer)  # the runner-up promoted by hand, then the layer
+    predict(i, s.t, s.state, layer)  # the runner-up promoted by hand, then the layer
     assert crossed == candidates(s.ev, s.cand_t, i)
     assert crossed[1] != partner

@@ -38,7 +38,7 @@ def _system(keys: dict, frame: str):
     s.P[:, codes.VX] += FLOW
     if frame == "comoving":
         s.params[codes.P_FRAME_EVERY] = CHECK_EVERY
-    predict_all(*s.predict_args(), s.t)
+    predict_all(s.state, s.t)
     return s
 
 
@@ -62,7 +62,7 @@ def pair(request):
     lab, moving = _system(keys, "lab"), _system(keys, "comoving")
     start = {"ke": _lab_energy_and_momentum(lab), "x": lab.unwrapped_positions_at(0.0)[:, 0].sum()}
     for s in (lab, moving):
-        status, _ = advance(*s.kernel_args(), t_end, 10**8, 2**62)
+        status, _ = advance(s.state, t_end, 10**8, 2**62)
         assert status == codes.ST_REACHED
     return lab, moving, start
 
@@ -112,11 +112,11 @@ def test_ledgers_close_in_the_lab_frame(pair):
 def test_cutting_a_run_into_calls_changes_nothing():
     keys = CASES["channel"][0]
     whole, cut = _system(keys, "comoving"), _system(keys, "comoving")
-    advance(*whole.kernel_args(), math.inf, 30000, 2**62)
+    advance(whole.state, math.inf, 30000, 2**62)
     rng = np.random.default_rng(3)
     done = 0
     while done < 30000:
-        _, n = advance(*cut.kernel_args(), math.inf, min(int(rng.integers(1, 700)), 30000 - done), 2**62)
+        _, n = advance(cut.state, math.inf, min(int(rng.integers(1, 700)), 30000 - done), 2**62)
         done += n
     assert whole.acc[codes.A_UFRAME] != 0.0
     for name in ("P", "acc", "counts", "image", "event_t"):
@@ -168,6 +168,6 @@ def test_a_version_3_checkpoint_runs_the_same_events_in_the_same_order(tmp_path)
         _as_version_3_calendar(f["state"], run.system.event_t)
     loaded = Run.open(tmp_path / "r").system
     for system in (run.system, loaded):
-        advance(*system.kernel_args(), math.inf, 20000, 2**62)
+        advance(system.state, math.inf, 20000, 2**62)
     for name in ("P", "counts", "event_t", "ncoll", "acc"):
         np.testing.assert_array_equal(getattr(loaded, name), getattr(run.system, name), err_msg=name)

@@ -20,7 +20,7 @@ CASES = {
 def _run(keys, sort_every, events=40000):
     s = initial_system(from_dict(keys))
     s.params[codes.P_SORT_EVERY] = sort_every
-    status, n = advance(*s.kernel_args(), math.inf, events, 2**62)
+    status, n = advance(s.state, math.inf, events, 2**62)
     assert status == codes.ST_MAX_EVENTS and n == events
     return s
 
@@ -49,9 +49,8 @@ def test_renumbering_stores_each_tile_of_cells_as_one_run_of_slots(name):
     from granpois.engine.reorder import TILE, reorder
 
     s = initial_system(from_dict(CASES[name]))
-    advance(*s.kernel_args(), math.inf, 20000, 2**62)  # mix the lattice's storage order
-    reorder(s.P, s.ev, s.cand_t, s.ncoll, s.rapid, s.image, s.cellc, s.chead, s.cnext, s.cprev, s.event_t, s.pid,
-            s.ncell)
+    advance(s.state, math.inf, 20000, 2**62)  # mix the lattice's storage order
+    reorder(s.state)
     c = s.cellc[:, :s.dim]
     tiles = -(-s.ncell[:s.dim] // TILE)
     tile = np.ravel_multi_index(tuple((c // TILE).T[::-1]), tuple(tiles[::-1]))  # x fastest

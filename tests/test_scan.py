@@ -40,8 +40,11 @@ def _plain_scan(i, t, P, cellc, chead, cnext, ncell, wrap_cell, wrap_shift, g, l
 
 
 @njit
-def _all_scans(i, t, P, cellc, chead, cnext, ncell, wrap_cell, wrap_shift, g, layer, dim):
+def _all_scans(i, t, state, g, layer):
     """(plain, the engine's scan) at the box's faces; (plain, GATHER, PREFETCH) inside."""
+    P, cellc, chead, cnext = state.particles.P, state.particles.cellc, state.cells.chead, state.cells.cnext
+    ncell, wrap_cell, wrap_shift, dim = (state.geometry.ncell, state.geometry.wrap_cell, state.geometry.wrap_shift,
+                                         state.geometry.dim)
     x, y, z, vx, vy, vz = state_at(P, i, t, g)
     lo = [0, 0, 0 if dim == 3 else 1]  # offsets -1..1 shifted by one, as in predict._scan
     hi = [2, 2, 2 if dim == 3 else 1]
@@ -51,7 +54,7 @@ def _all_scans(i, t, P, cellc, chead, cnext, ncell, wrap_cell, wrap_shift, g, la
     plain = _plain_scan(i, t, P, cellc, chead, cnext, ncell, wrap_cell, wrap_shift, g, lo, hi)
     n0, n1 = ncell[0], ncell[1]
     if not (0 < cellc[i, 0] < n0 - 1 and 0 < cellc[i, 1] < n1 - 1 and (dim == 2 or 0 < cellc[i, 2] < ncell[2] - 1)):
-        at_faces = _scan(i, t, x, y, z, vx, vy, vz, P, cellc, chead, cnext, ncell, wrap_cell, wrap_shift, dim, g, layer)
+        at_faces = _scan(i, t, x, y, z, vx, vy, vz, state.particles, state.cells, state.geometry, g, layer)
         return plain, at_faces, at_faces
     corner = cellc[i, 0] - 1 + n0 * (cellc[i, 1] - 1 + n1 * (cellc[i, 2] - 1))
     gathered = _scan_interior(i, t, x, y, z, vx, vy, vz, P, corner, chead, cnext, n0, n1, lo[0], hi[0], lo[1], hi[1],
@@ -83,8 +86,7 @@ def _check_all_scans(s, n, dim):
     found = 0
     for i in range(n):
         for layer in range(-1, 2 * dim):
-            plain, one, other = _all_scans(i, s.t, s.P, s.cellc, s.chead, s.cnext, s.ncell, s.wrap_cell, s.wrap_shift,
-                                           0.0, layer, dim)
+            plain, one, other = _all_scans(i, s.t, s.state, 0.0, layer)
             assert plain == one == other, (i, layer)
             found += np.isfinite(plain[0]) + np.isfinite(plain[2])
     assert found > 2 * n  # scans find collisions (~4.6 of 14 per particle in 3D): equality means something

@@ -60,7 +60,7 @@ def test_pair_stress_summed_over_bins_is_the_virial(geometry):
     cfg = from_dict(dict(geometry=geometry, nu=0.3, W_d=14.0, L_W=1.0, stress_bins=7, e_n=0.9, beta_w=-1.0,
                          beta_w_span=-1.0, g=0.0, t_end=20.0))
     s = initial_system(cfg)
-    status, _ = kernel(*s.kernel_args(), 20.0, 10**6, 2**62)
+    status, _ = kernel(s.state, 20.0, 10**6, 2**62)
     assert status == codes.ST_REACHED
     total = stress(s).sum(axis=0)
     vir = s.acc[codes.A_VIRIAL:codes.A_VIRIAL + 9].reshape(3, 3)  # [a, c] = r_a dp_c

@@ -21,9 +21,10 @@ rescheduled twice into one bucket has two equal entries, and the second is stale
 has been processed. Buckets are chains of 64-byte chunks of `CHUNK_IDS` ids, taken from a free list;
 when chunks or run space run short, the calendar is rebuilt from `event_t`.
 
-Interface: `cal_first` (returns the run's head h: the earliest event is particle `run_id[h]` at
-`run_key[h]`), `cal_reschedule_top(i, t)` for the particle at the head, `cal_push(i, t)` for any
-other, `cal_build`, `new_calendar`. The width adapts: after `ADAPT_EVERY` buckets (or that many
+Interface (each takes the `Calendar` bundle c, engine.bundles): `cal_first(c)` (returns the run's
+head h: the earliest event is particle `c.run_id[h]` at `c.run_key[h]`), `cal_reschedule_top(i, t,
+c)` for the particle at the head, `cal_push(i, t, c)` for any other, `cal_build(c)`, `new_calendar`.
+The width adapts: after `ADAPT_EVERY` buckets (or that many
 buckets' worth of events) the events per bucket are counted and, if off by more than 4x, the
 calendar is rebuilt with a new width. Events come in the order of their times whatever the width
 (ties apart, which exact times do not have), so neither the width nor a rebuild changes a trajectory.
@@ -205,22 +206,23 @@ def _place(i, t, k, run_key, run_id, bucket, chunk, cal):
 
 
 @inlined
-def cal_push(i, t, run_key, run_id, event_t, bucket, chunk, cal, cal_t):
-    """Set particle i's next event to time t (its old entry, wherever it is, goes stale)."""
-    event_t[i] = t
-    _place(i, t, bucket_of(t, cal_t), run_key, run_id, bucket, chunk, cal)
+def cal_push(i, t, c):
+    """Set particle i's next event to time t in calendar c (its old entry, wherever it is, goes stale)."""
+    c.event_t[i] = t
+    _place(i, t, bucket_of(t, c.cal_t), c.run_key, c.run_id, c.bucket, c.chunk, c.cal)
 
 
 @inlined
-def cal_reschedule_top(i, t, run_key, run_id, event_t, bucket, chunk, cal, cal_t):
-    """Set the next event of particle i, whose entry is the run's head, to time t."""
-    if run_id[cal[HEAD]] != i:  # only if another event came in before this one (a NaN time)
-        cal_push(i, t, run_key, run_id, event_t, bucket, chunk, cal, cal_t)
+def cal_reschedule_top(i, t, c):
+    """Set the next event of particle i, whose entry is the run's head in calendar c, to time t."""
+    cal = c.cal
+    if c.run_id[cal[HEAD]] != i:  # only if another event came in before this one (a NaN time)
+        cal_push(i, t, c)
         return
-    event_t[i] = t
+    c.event_t[i] = t
     cal[POPS] += 1
     cal[HEAD] += 1
-    _place(i, t, bucket_of(t, cal_t), run_key, run_id, bucket, chunk, cal)
+    _place(i, t, bucket_of(t, c.cal_t), c.run_key, c.run_id, c.bucket, c.chunk, cal)
 
 
 @inlined
@@ -376,9 +378,10 @@ def _next_bucket(run_key, run_id, event_t, bucket, chunk, cal, cal_t):
 
 
 @inlined
-def cal_first(run_key, run_id, event_t, bucket, chunk, cal, cal_t):
-    """Make the run's head the earliest event and return its index (-1: there is none). Inlined: the
-    head is most often valid, and as a call the seven arrays' fields were copied each time."""
+def cal_first(c):
+    """Make the run's head of calendar c the earliest event and return its index (-1: there is none).
+    Inlined: the head is most often valid (see docs/engine.md)."""
+    run_key, run_id, event_t, cal = c.run_key, c.run_id, c.event_t, c.cal
     h = cal[HEAD]
     size = cal[SIZE]
     while h < size and run_key[h] != event_t[run_id[h]] and run_key[h] == run_key[h]:
@@ -386,7 +389,7 @@ def cal_first(run_key, run_id, event_t, bucket, chunk, cal, cal_t):
     cal[HEAD] = h
     if h < size and cal[NFREE] >= 4 and size + 4 <= run_key.shape[0]:
         return h
-    return _settle(run_key, run_id, event_t, bucket, chunk, cal, cal_t)
+    return _settle(c.run_key, c.run_id, c.event_t, c.bucket, c.chunk, c.cal, c.cal_t)
 
 
 @kernel
@@ -411,9 +414,10 @@ def _settle(run_key, run_id, event_t, bucket, chunk, cal, cal_t):
 
 
 @kernel
-def cal_build(run_key, run_id, event_t, bucket, chunk, cal, cal_t):
-    """File every particle's event_t afresh; the width is kept, or on a first build chosen for
-    BUCKET_EVENTS events per bucket (each particle has about one event per mean time ahead)."""
+def cal_build(c):
+    """File every particle's event_t afresh into calendar c; the width is kept, or on a first build
+    chosen for BUCKET_EVENTS events per bucket (each particle has about one event per mean time ahead)."""
+    event_t, cal_t = c.event_t, c.cal_t
     width = cal_t[DELTA]
     if not width > 0.0:
         n = event_t.shape[0]
@@ -427,7 +431,7 @@ def cal_build(run_key, run_id, event_t, bucket, chunk, cal, cal_t):
                 total += event_t[i] - t0
                 finite += 1
         width = BUCKET_EVENTS * total / finite / n if finite > 0 and total > 0.0 else 1.0
-    _rebuild(run_key, run_id, event_t, bucket, chunk, cal, cal_t, width)
+    _rebuild(c.run_key, c.run_id, event_t, c.bucket, c.chunk, c.cal, cal_t, width)
 
 
 def calendar_sizes(n: int) -> tuple[int, int, int]:

@@ -39,8 +39,11 @@ def cell_remove(i, c, chead, cnext, cprev):
 
 
 @kernel
-def build_cells(P, cellc, chead, cnext, cprev, ncell, cellw, dim):
-    """Assign every particle to the cell holding its position and link the lists."""
+def build_cells(p, cells, geo):
+    """Assign every particle of bundle p to the cell holding its position (p.cellc) and link the
+    lists of bundle cells."""
+    P, cellc, chead, cnext, cprev = p.P, p.cellc, cells.chead, cells.cnext, cells.cprev
+    ncell, cellw, dim = geo.ncell, geo.cellw, geo.dim
     chead[:] = -1
     for i in range(P.shape[0]):
         for a in range(dim):

@@ -72,8 +72,14 @@ def _stress_profile(acc, y_i, dy, px, py, rx, width):
 
 
 @kernel
-def collide_pair(i, j, t, P, ncoll, rapid, box, walls, dim, params, acc, counts, info):
-    """Smooth inelastic pair collision: u_i' = u_i - (1+e)/2 (u_ij.n) n, and the opposite for j."""
+def collide_pair(i, j, t, p, geo, led):
+    """Smooth inelastic pair collision of slots i and j at time t: u_i' = u_i - (1+e)/2 (u_ij.n) n,
+    and the opposite for j. Moves both to t and writes their P rows, ncoll, rapid, and the ledgers'
+    accumulators and counters. Returns 0, -1 (no approach: nothing done) or an error status (then
+    led.info holds the slots)."""
+    P, ncoll, rapid = p.P, p.ncoll, p.rapid
+    box, walls, dim = geo.box, geo.walls, geo.dim
+    params, acc, counts, info = led.params, led.acc, led.counts, led.info
     g = params[P_G]
     move_to(P, i, t, g, acc)
     move_to(P, j, t, g, acc)
@@ -139,14 +145,19 @@ def _corner_side(P, i, c, box, walls, tol):
 
 
 @kernel
-def collide_wall(i, code, t, P, ncoll, rapid, box, walls, dim, params, acc, counts, info):
-    """Wall rule: normal component -> -e_w u_n; stream-wise -> -beta_w u_x; span-wise -> -beta_span u.
+def collide_wall(i, code, t, p, geo, led):
+    """Wall rule for slot i at time t on wall `code` (2*axis + side): normal component -> -e_w u_n;
+    stream-wise -> -beta_w u_x; span-wise -> -beta_span u. Writes what `collide_pair` writes, for i;
+    returns 0, -1 (already leaving) or an error status.
 
     In a duct corner (touching the other wall too, within the overlap tolerance) the span-wise
     component is the other wall's normal: it is reflected away from that wall with e_w instead.
     Otherwise, with beta_span > 0, the rule would send the particle back into the other wall, and
     that wall back into this one, at zero time, for ever.
     """
+    P, ncoll, rapid = p.P, p.ncoll, p.rapid
+    box, walls, dim = geo.box, geo.walls, geo.dim
+    params, acc, counts, info = led.params, led.acc, led.counts, led.info
     move_to(P, i, t, params[P_G], acc)
     a = code >> 1
     side = code & 1

@@ -65,9 +65,11 @@ def boost(P, t, g, du, acc, box_x):
 
 
 @kernel
-def check(P, t, params, acc, counts, box, cellw):
-    """Add the lag's crossings since the last check; boost once they pay for it (True: the caller
-    must re-predict every event, loop.predict_all)."""
+def check(s, t):
+    """Add the lag's crossings since the last check of State s at time t; boost once they pay for it
+    (True: the caller must re-predict every event, loop.predict_all)."""
+    P, box, cellw = s.particles.P, s.geometry.box, s.geometry.cellw
+    params, acc, counts = s.ledgers.params, s.ledgers.acc, s.ledgers.counts
     g = params[P_G]
     u = mean_vx(P, t, g)
     acc[A_FRAME_LAG] += abs(u) * (t - acc[A_FRAME_CHECKED]) / cellw[0]

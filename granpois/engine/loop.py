@@ -1,13 +1,14 @@
 """The event loop: pop the earliest event, check it is still valid, run it, re-predict, repeat.
 
-`advance` runs until t_stop, max_events or the pair-collision target, and never past them; stopping
-changes no state, so where a run is cut into calls (frames, checkpoints, progress) does not change
-the trajectory. Returns (status, events processed in this call).
+`advance(s, t_stop, max_events, max_pairs)` runs State s (engine.bundles) until t_stop, max_events
+or the pair-collision target, and never past them; stopping changes no state, so where a run is cut
+into calls (frames, checkpoints, progress) does not change the trajectory. Returns (status, events
+processed in this call).
 
-The event loop itself (`run_events`) is a `kernel` (no NRT, see jit.py) and so cannot call the
-allocating renumbering or the calendar rebuild after a boost of the co-moving frame (frame.py); it
-stops when one is due and `advance` does it and goes on, at an event count fixed in advance, so the
-trajectory does not depend on how a run is cut into calls.
+The loop itself (`run_events`) is a `kernel` (no NRT, see jit.py) and so cannot call the allocating
+renumbering or the calendar rebuild after a boost of the co-moving frame (frame.py); it stops when
+one is due and `advance` does it and goes on, at an event count fixed in advance. Each event kind has
+its handler (`_on_pair`, `_on_wall`, `_on_cross`; a RESCAN only re-predicts), inlined into the loop.
 """
 
 import math
@@ -26,25 +27,29 @@ from .jit import inlined, kernel, prefetch
 from .predict import BEYOND_CACHE_N, predict
 from .reorder import reorder
 
+NO_STATUS = -1  # a handler's "go on" (statuses > 0 stop the loop)
+
 
 @njit(cache=True)
-def predict_all(P, ev, cand_t, ncoll, cellc, chead, cnext, box, ncell, cellw, walls, wrap_cell, wrap_shift, dim,
-                params, run_key, run_id, event_t, bucket, chunk, cal, cal_t, t):
+def predict_all(s, t):
     """Predict every particle's next event at time t and build the calendar."""
-    for i in range(P.shape[0]):
-        event_t[i] = predict(i, t, P, ev, cand_t, ncoll, cellc, chead, cnext, box, ncell, cellw, walls, wrap_cell,
-                           wrap_shift, dim, params[P_G], -1)
-    cal_build(run_key, run_id, event_t, bucket, chunk, cal, cal_t)
+    event_t = s.calendar.event_t
+    for i in range(s.particles.P.shape[0]):
+        event_t[i] = predict(i, t, s, -1)
+    cal_build(s.calendar)
 
 
 @kernel
-def _cross(i, code, t, P, image, cellc, chead, cnext, cprev, box, ncell, walls, g, acc):
-    """Move particle i into the neighbouring cell; wrap its position across a periodic boundary."""
-    move_to(P, i, t, g, acc)
+def _cross(i, code, t, s):
+    """Move slot i into the neighbouring cell across face `code` (2*axis + up); wrap its position
+    and image count across a periodic boundary."""
+    p, cells, geo = s.particles, s.cells, s.geometry
+    P, image, cellc, ncell, box = p.P, p.image, p.cellc, geo.ncell, geo.box
+    move_to(P, i, t, s.ledgers.params[P_G], s.ledgers.acc)
     a = code >> 1
-    cell_remove(i, flat_cell(cellc[i, 0], cellc[i, 1], cellc[i, 2], ncell), chead, cnext, cprev)
+    cell_remove(i, flat_cell(cellc[i, 0], cellc[i, 1], cellc[i, 2], ncell), cells.chead, cells.cnext, cells.cprev)
     c = cellc[i, a] + (1 if code & 1 else -1)
-    if not walls[a]:
+    if not geo.walls[a]:
         if c >= ncell[a]:
             c = 0
             P[i, a] -= box[a]
@@ -54,35 +59,32 @@ def _cross(i, code, t, P, image, cellc, chead, cnext, cprev, box, ncell, walls, 
             P[i, a] += box[a]
             image[i, a] -= 1
     cellc[i, a] = min(max(c, 0), ncell[a] - 1)
-    cell_insert(i, flat_cell(cellc[i, 0], cellc[i, 1], cellc[i, 2], ncell), chead, cnext, cprev)
+    cell_insert(i, flat_cell(cellc[i, 0], cellc[i, 1], cellc[i, 2], ncell), cells.chead, cells.cnext, cells.cprev)
 
 
 @inlined
-def _prefetch_next(h, P, ev, cand_t, cellc, cnext, cprev, run_id, event_t):
+def _prefetch_next(h, s):
     """Start loading what the next two events will read of their particles: the calendar's run is
-    sorted, so they are its entries after the head h unless this event's new times come first.
-    (With the binary heap it was the root's two children: 1.16-1.21x at N = 1e6, 1.06-1.13x at
-    N = 125000, 3D, nu = 0.15, with the calendar and partner prefetches; N = 4000: 1.0x.)"""
-    for c in (h + 1, h + 2):
-        k = run_id[c]
-        prefetch(P, k)
-        prefetch(ev, k)
-        prefetch(cellc, k)
-        prefetch(cand_t, k)
-        prefetch(cnext, k)
-        prefetch(cprev, k)
-        prefetch(event_t, k)
+    sorted, so they are its entries after the head h unless this event's new times come first."""
+    p, cells, c = s.particles, s.cells, s.calendar
+    for e in (h + 1, h + 2):
+        k = c.run_id[e]
+        prefetch(p.P, k)
+        prefetch(p.ev, k)
+        prefetch(p.cellc, k)
+        prefetch(p.cand_t, k)
+        prefetch(cells.cnext, k)
+        prefetch(cells.cprev, k)
+        prefetch(c.event_t, k)
 
 
 @inlined
-def _prefetch_ahead(k, P, ev, ncoll, cellc, chead, ncell, event_t):
-    """Beyond the caches, halfway through an event: start loading what the next event (particle k,
-    the calendar run's next entry, whose rows were prefetched at this event's start) reads first and
-    could not be asked for until those rows came in: the heads of its 3^dim cells and, for a pair
-    event, its partner's collision count, position row, cell and calendar entry. Back to back, the
-    same trajectory: 1.04-1.29x at N = 1e6 (3D), 1.12-1.39x (2D), 0.95-1.17x at N = 125000 (3D,
-    nu = 0.15; median ~1.06), 0.97-1.07x at nu = 0.40. Also prefetching the next particle's own and
-    its partner's collision counters and collapse counts: 0.87-1.05x, not kept."""
+def _prefetch_ahead(k, s):
+    """Beyond the caches, halfway through an event: start loading what the next event (slot k, the
+    calendar run's next entry, whose rows `_prefetch_next` asked for) reads first: the heads of its
+    3^dim cells and, for a pair event, its partner's collision count, row, cell and calendar entry."""
+    p, ncell, chead = s.particles, s.geometry.ncell, s.cells.chead
+    cellc, ev = p.cellc, p.ev
     n0, n1 = ncell[0], ncell[1]
     c0, c1, c2 = cellc[k, 0], cellc[k, 1], cellc[k, 2]
     nz = 3 if ncell[2] > 1 else 1
@@ -93,63 +95,99 @@ def _prefetch_ahead(k, P, ev, ncoll, cellc, chead, ncell, event_t):
             prefetch(chead, max(c0 - 1, 0) + n0 * (cy + n1 * cz))
     if ev[k, EV_KIND] == PAIR:
         j = ev[k, EV_PARTNER]
-        prefetch(ncoll, j)
-        prefetch(P, j)
+        prefetch(p.ncoll, j)
+        prefetch(p.P, j)
         prefetch(cellc, j)
-        prefetch(event_t, j)
+        prefetch(s.calendar.event_t, j)
 
 
 @kernel
-def _log(log, counts, t, kind, i, j):
+def _log(led, t, kind, a, b):
     """Append an event to the optional log (capacity 0: no log)."""
+    log, counts = led.log, led.counts
     k = counts[C_LOG]
     if k < log.shape[0]:
-        log[k, 0], log[k, 1], log[k, 2], log[k, 3] = t, kind, i, j
+        log[k, 0], log[k, 1], log[k, 2], log[k, 3] = t, kind, a, b
         counts[C_LOG] = k + 1
 
 
-def advance(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, run_key, run_id, event_t, bucket, chunk,
-            cal, cal_t, pid, box, ncell, cellw, walls, wrap_cell, wrap_shift, dim, params, acc, counts, info, log,
-            t_stop, max_events, max_pairs):
-    """Process events in time order up to t_stop / max_events / max_pairs pair collisions in total."""
+@inlined
+def _on_pair(i, j, t, s):
+    """A pair event of i with j: collide them if j has not collided since the prediction, and
+    re-predict j. Returns (status or NO_STATUS, whether they collided, the layer to re-predict i with)."""
+    p, led = s.particles, s.ledgers
+    if p.ncoll[j] != p.ev[i, EV_PCOUNT]:
+        led.counts[C_STALE] += 1  # the partner collided since: just predict again
+        return NO_STATUS, False, STALE
+    status = collide_pair(i, j, t, p, s.geometry, led)
+    if status > 0:
+        return status, False, -1
+    if status == 0:
+        led.counts[C_PAIR] += 1
+        _log(led, t, PAIR, p.pid[i], p.pid[j])
+    cal_push(j, predict(j, t, s, -1), s.calendar)
+    return NO_STATUS, status == 0, -1
+
+
+@inlined
+def _on_wall(i, code, t, s):
+    """A wall event of i on wall `code`. Returns a status or NO_STATUS."""
+    status = collide_wall(i, code, t, s.particles, s.geometry, s.ledgers)
+    if status > 0:
+        return status
+    if status == 0:
+        s.ledgers.counts[C_WALL] += 1
+        _log(s.ledgers, t, WALL, s.particles.pid[i], code)
+    return NO_STATUS
+
+
+@inlined
+def _on_cross(i, code, t, s):
+    """A cell crossing of i across face `code`. Returns the layer to re-predict i with: only the cells
+    the crossing brought into i's neighbourhood need a scan."""
+    _cross(i, code, t, s)
+    s.ledgers.counts[C_CROSS] += 1
+    return code
+
+
+def advance(s, t_stop, max_events, max_pairs):
+    """Process the events of State s in time order up to t_stop / max_events / max_pairs pair
+    collisions in total; returns (status, events processed)."""
     done = 0
+    counts, params, acc = s.ledgers.counts, s.ledgers.params, s.ledgers.acc
     while True:
-        status, n = run_events(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, run_key, run_id,
-                               event_t, bucket, chunk, cal, cal_t, pid, box, ncell, cellw, walls, wrap_cell,
-                               wrap_shift, dim, params, acc, counts, info, log, t_stop, max_events - done, max_pairs)
+        status, n = run_events(s, t_stop, max_events - done, max_pairs)
         done += n
         if status == ST_FRAME:
-            if frame_check(P, acc[A_TNOW], params, acc, counts, box, cellw):
-                predict_all(P, ev, cand_t, ncoll, cellc, chead, cnext, box, ncell, cellw, walls, wrap_cell, wrap_shift,
-                            dim, params, run_key, run_id, event_t, bucket, chunk, cal, cal_t, acc[A_TNOW])
+            if frame_check(s, acc[A_TNOW]):
+                predict_all(s, acc[A_TNOW])
         elif status == ST_REORDER:
-            reorder(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, event_t, pid, ncell)
-            cal_build(run_key, run_id, event_t, bucket, chunk, cal, cal_t)  # the ids have changed
+            reorder(s)
+            cal_build(s.calendar)  # the slots have changed
             counts[C_SORT_AT] = counts[C_EVENTS] + int(params[P_SORT_EVERY])
         else:
             return status, done
 
 
 @kernel
-def run_events(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, run_key, run_id, event_t, bucket,
-               chunk, cal, cal_t, pid, box, ncell, cellw, walls, wrap_cell, wrap_shift, dim, params, acc, counts, info,
-               log, t_stop, max_events, max_pairs):
-    """The event loop of `advance`; also stops with ST_REORDER when the particles are due for renumbering
-    and with ST_FRAME when the co-moving frame is due for a check."""
-    g = params[P_G]
-    sort_every = int(params[P_SORT_EVERY])
-    frame_every = int(params[P_FRAME_EVERY])
+def run_events(s, t_stop, max_events, max_pairs):
+    """The event loop of `advance`; also stops with ST_REORDER when the particles are due for
+    renumbering and with ST_FRAME when the co-moving frame is due for a check."""
+    p, c, led = s.particles, s.calendar, s.ledgers
+    ev, counts, acc, info = p.ev, led.counts, led.acc, led.info
+    sort_every = int(led.params[P_SORT_EVERY])
+    frame_every = int(led.params[P_FRAME_EVERY])
     n = 0
-    ahead = P.shape[0] >= BEYOND_CACHE_N
+    ahead = p.P.shape[0] >= BEYOND_CACHE_N
     while n < max_events:
         if sort_every > 0 and counts[C_EVENTS] >= counts[C_SORT_AT]:
             return ST_REORDER, n
         if frame_every > 0 and counts[C_EVENTS] >= counts[C_FRAME_AT]:
             return ST_FRAME, n
-        h = cal_first(run_key, run_id, event_t, bucket, chunk, cal, cal_t)
-        t = run_key[h] if h >= 0 else math.inf
-        i = run_id[max(h, 0)]
-        _prefetch_next(h, P, ev, cand_t, cellc, cnext, cprev, run_id, event_t)
+        h = cal_first(c)
+        t = c.run_key[h] if h >= 0 else math.inf
+        i = c.run_id[max(h, 0)]
+        _prefetch_next(h, s)
         if t > t_stop:
             acc[A_TNOW] = t_stop
             return ST_REACHED, n
@@ -166,38 +204,20 @@ def run_events(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, r
         layer = -1
         collided = False
         if kind == PAIR:
-            if ncoll[j] != ev[i, EV_PCOUNT]:
-                counts[C_STALE] += 1  # the partner collided since: just predict again
-                layer = STALE
-            else:
-                status = collide_pair(i, j, t, P, ncoll, rapid, box, walls, dim, params, acc, counts, info)
-                if status > 0:
-                    return status, n
-                if status == 0:
-                    collided = True
-                    counts[C_PAIR] += 1
-                    _log(log, counts, t, PAIR, pid[i], pid[j])
-                tj = predict(j, t, P, ev, cand_t, ncoll, cellc, chead, cnext, box, ncell, cellw, walls, wrap_cell,
-                             wrap_shift, dim, g, -1)
-                cal_push(j, tj, run_key, run_id, event_t, bucket, chunk, cal, cal_t)
-        elif kind == WALL:
-            status = collide_wall(i, j, t, P, ncoll, rapid, box, walls, dim, params, acc, counts, info)
+            status, collided, layer = _on_pair(i, j, t, s)
             if status > 0:
                 return status, n
-            if status == 0:
-                counts[C_WALL] += 1
-                _log(log, counts, t, WALL, pid[i], j)
+        elif kind == WALL:
+            status = _on_wall(i, j, t, s)
+            if status > 0:
+                return status, n
         elif kind == CROSS:
-            _cross(i, j, t, P, image, cellc, chead, cnext, cprev, box, ncell, walls, g, acc)
-            counts[C_CROSS] += 1
-            layer = j  # only the cells the crossing brought into i's neighbourhood need a scan
+            layer = _on_cross(i, j, t, s)
         elif kind == RESCAN:
             counts[C_STALE] += 1  # a stale event's deferred scan (layer -1)
         if ahead:  # the next event is the run's next entry unless this one's new times undercut it
-            _prefetch_ahead(run_id[h + 1], P, ev, ncoll, cellc, chead, ncell, event_t)
-        ti = predict(i, t, P, ev, cand_t, ncoll, cellc, chead, cnext, box, ncell, cellw, walls, wrap_cell, wrap_shift,
-                     dim, g, layer)
-        cal_reschedule_top(i, ti, run_key, run_id, event_t, bucket, chunk, cal, cal_t)
+            _prefetch_ahead(c.run_id[h + 1], s)
+        cal_reschedule_top(i, predict(i, t, s, layer), c)
         if collided and counts[C_PAIR] >= max_pairs:
             return ST_COLLISION_LIMIT, n
     return ST_MAX_EVENTS, n

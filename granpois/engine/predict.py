@@ -8,7 +8,7 @@ Only the particle's own event row `ev[i]` is written; the caller updates the cal
 import math
 
 from .codes import (CROSS, EV_C2PARTNER, EV_C2PCOUNT, EV_CPARTNER, EV_CPCOUNT, EV_KIND, EV_PARTNER, EV_PCOUNT, NONE,
-                    PAIR, RESCAN, STALE, TLOC, VX, VY, VZ, WALL, X, Y, Z)
+                    P_G, PAIR, RESCAN, STALE, TLOC, VX, VY, VZ, WALL, X, Y, Z)
 from .jit import inlined, kernel, prefetch, stack_floats, stack_ints
 from .roots import linear_crossing, pair_time, parabolic_crossing, wall_time
 
@@ -71,7 +71,7 @@ def _top_two(best, partner, tk, k):
 
 
 @inlined
-def _scan(i, t, x, y, z, vx, vy, vz, P, cellc, chead, cnext, ncell, wrap_cell, wrap_shift, dim, g, layer):
+def _scan(i, t, x, y, z, vx, vy, vz, p, cells, geo, g, layer):
     """The two earliest pair collisions of i with the particles of its neighbour cells:
     (time, partner, second time, second partner).
 
@@ -83,6 +83,8 @@ def _scan(i, t, x, y, z, vx, vy, vz, P, cellc, chead, cnext, ncell, wrap_cell, w
     t = 225, where ~8 % of the scans are at the box's faces; 1.0x elsewhere (fixed events back to
     back, same trajectory).
     """
+    P, cellc, chead, cnext = p.P, p.cellc, cells.chead, cells.cnext
+    ncell, wrap_cell, wrap_shift, dim = geo.ncell, geo.wrap_cell, geo.wrap_shift, geo.dim
     lo0, hi0, lo1, hi1, lo2, hi2 = 0, 2, 0, 2, 0, 2  # offsets -1..1, shifted by one to index the tables
     if dim == 2:
         lo2, hi2 = 1, 1
@@ -312,31 +314,26 @@ def _drop_best(i, t, ev, cand_t, ncoll):
 
 
 @inlined
-def predict(i, t, P, ev, cand_t, ncoll, cellc, chead, cnext, box, ncell, cellw, walls, wrap_cell, wrap_shift, dim,
-            g, layer):
-    """Find particle i's next event at or after time t, store it in ev[i], return its time.
+def predict(i, t, s, layer):
+    """Find particle i's next event at or after time t in State s, store it in its event row
+    s.particles.ev[i] and candidates, return its time. Writes nothing else.
 
-    The earliest pair collision found is kept as i's candidate (cand_t[i, 0], ev[i, EV_CPARTNER]) so
-    that after a cell crossing (layer >= 0) only the cells it brought in are scanned: i's trajectory
-    has not changed. layer = -1: full scan (after a collision).
-
-    The runner-up is kept too (cand_t[i, 1], ev[i, EV_C2PARTNER]; time -inf: not known). When the
-    candidate's partner has collided since -- at a stale event (layer = STALE) or a crossing -- the
-    runner-up takes its place or bounds the rest (`_drop_best`); only if it is not known is the whole
-    neighbourhood scanned again. 82-89 % of the deferred scans (RESCAN events) are needless, since i
-    collides first (3D box at nu = 0.15 and 0.40, the thesis plates at t = 225); a crossing's layer
-    merges with the bound as with a candidate.
-
-    Inlined into its callers: as a call it received ~100 words of array fields on the stack every
-    time. Back to back: 1.04-1.08x in cache (3D N = 4000, 2D channel N = 1e4), 1.08-1.29x at
-    N = 125000 (3D, nu = 0.15 / 0.40), 1.06-1.08x on the thesis plates; the cold compile grows 8 -> 13 s.
+    layer = -1: a full scan of the 3^dim neighbour cells (after a collision); layer = 2*axis + dir:
+    only the cells a crossing brought in (i's trajectory has not changed); STALE: the best
+    candidate's partner has collided since. The earliest pair collision found is kept as i's
+    candidate (cand_t[i, 0], ev[i, EV_CPARTNER]) and the runner-up too (cand_t[i, 1],
+    ev[i, EV_C2PARTNER]; time -inf: not known); a stale best gives way to the runner-up or to a
+    bound on the rest, a RESCAN event (`_drop_best`). Inlined into its callers (docs/engine.md).
     """
+    p, geo = s.particles, s.geometry
+    P, ev, cand_t, ncoll = p.P, p.ev, p.cand_t, p.ncoll
+    g = s.ledgers.params[P_G]
     x, y, z, vx, vy, vz = state_at(P, i, t, g)
     best, kind, partner = INF, NONE, -1
-    for a in range(dim):
+    for a in range(geo.dim):
         r = x if a == 0 else (y if a == 1 else z)
         v = vx if a == 0 else (vy if a == 1 else vz)
-        tau, k, code = _axis_event(i, a, r, v, cellc, box, ncell, cellw, walls, g)
+        tau, k, code = _axis_event(i, a, r, v, p.cellc, geo.box, geo.ncell, geo.cellw, geo.walls, g)
         if tau < best:
             best, kind, partner = tau, k, code
     best += t
@@ -345,13 +342,11 @@ def predict(i, t, P, ev, cand_t, ncoll, cellc, chead, cnext, box, ncell, cellw, 
     if layer != -1 and cp >= 0 and ncoll[cp] != ev[i, EV_CPCOUNT] and not _drop_best(i, t, ev, cand_t, ncoll):
         scan = -1
     if scan == -1:
-        tp, kp, tq, kq = _scan(i, t, x, y, z, vx, vy, vz, P, cellc, chead, cnext, ncell, wrap_cell, wrap_shift, dim,
-                               g, -1)
+        tp, kp, tq, kq = _scan(i, t, x, y, z, vx, vy, vz, p, s.cells, geo, g, -1)
         _set_candidate(i, 0, tp, kp, ev, cand_t, ncoll)
         _set_candidate(i, 1, tq, kq, ev, cand_t, ncoll)
     elif scan >= 0:
-        tp, kp, tq, kq = _scan(i, t, x, y, z, vx, vy, vz, P, cellc, chead, cnext, ncell, wrap_cell, wrap_shift, dim,
-                               g, layer)
+        tp, kp, tq, kq = _scan(i, t, x, y, z, vx, vy, vz, p, s.cells, geo, g, layer)
         _merge_layer(i, tp, kp, tq, kq, ev, cand_t, ncoll)
     if cand_t[i, 0] < best:
         partner = ev[i, EV_CPARTNER]

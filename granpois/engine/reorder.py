@@ -64,9 +64,13 @@ def _permute_rows(a, perm):
 
 
 @njit(cache=True)
-def reorder(P, ev, cand_t, ncoll, rapid, image, cellc, chead, cnext, cprev, event_t, pid, ncell):
-    """Renumber every particle array in cell order; the dynamics are unchanged (the caller rebuilds
-    the calendar, which holds particle ids)."""
+def reorder(s):
+    """Renumber every per-particle array of State s in cell order (its particles, the calendar's
+    event_t, the cell lists); the dynamics are unchanged. The caller rebuilds the calendar, which
+    holds slots."""
+    p, cells, ncell = s.particles, s.cells, s.geometry.ncell
+    P, ev, cand_t, ncoll, rapid, image, cellc, pid = p.P, p.ev, p.cand_t, p.ncoll, p.rapid, p.image, p.cellc, p.pid
+    chead, cnext, cprev, event_t = cells.chead, cells.cnext, cells.cprev, s.calendar.event_t
     perm = cell_order(cellc, ncell)
     n = perm.shape[0]
     inv = np.empty(n, dtype=np.int64)
