@@ -14,6 +14,7 @@ import numpy as np
 
 from .. import __version__
 from ..engine import codes
+from ..engine.bundles import Calendar
 from ..errors import RunDirError
 from ..state import ARRAYS, CALENDAR, System, pack
 
@@ -80,7 +81,7 @@ def _upgrade_v3(arrays: dict) -> None:
     del arrays["heap_pos"]
     calendar = new_calendar(len(heap_key))
     calendar["event_t"][heap_id] = heap_key
-    cal_build(*(calendar[name] for name in CALENDAR))
+    cal_build(Calendar(**calendar))
     arrays.update(calendar)
 
 
