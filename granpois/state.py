@@ -39,12 +39,9 @@ LINE = 64  # bytes in a cache line
 def pack(arrays: dict[str, np.ndarray]) -> None:
     """Replace every array of the dict by a copy, side by side in one block, each on a cache line.
 
-    numpy places P 16 bytes past a line, so each 64-byte particle row would straddle two: two misses
-    per scanned neighbour beyond the caches (aligned, back to back: 1.04-1.07x at N = 1e6, 1.00-1.06x
-    at N = 125000, 3D, nu = 0.15). The block is in transparent huge pages where Linux offers them:
-    an event's loads are scattered over tens of MB, more than the TLB maps in 4 kB pages, and numpy
-    asks for huge pages only for arrays of 4 MB and more. Back to back: 1.04-1.07x at N = 125000 and
-    1.03-1.08x at N = 1e6 (3D, nu = 0.15), 0.98-1.02x in cache.
+    Each 64-byte particle row then lies on one cache line, and the block is in transparent huge
+    pages where Linux offers them (an event's loads are scattered over more memory than the TLB maps
+    in 4 kB pages); measurements: docs/engine.md.
 
     Each array is replaced as soon as it is copied (the block's pages are only touched then), so when
     the dict holds the only references the peak memory is one copy plus the largest array.
@@ -247,10 +244,8 @@ def initial_velocities(config: Config, rng: np.random.Generator, n: int) -> np.n
     return v * math.sqrt(config.T0 / temp) if temp > 0 else v
 
 
-# Cell side = CELL_FACTOR[dim] * (mean spacing n^(-1/dim)), at least d. Measured (periodic elastic,
-# N = 1e4-1e5): the best side was ~3 d at nu = 0.1 and >= 9 d at nu = 0.01 in 2D, where crossings
-# dominate; d at nu = 0.15-0.4 and ~2 d at nu = 0.02 in 3D, where a 27-cell scan is dearer. (3D,
-# N = 4000, nu = 0.15, back to back: side 1.00 d 11 % faster than 1.06 d; 0.65 x spacing = 1.0 d there.)
+# Cell side = CELL_FACTOR[dim] * (mean spacing n^(-1/dim)), at least d: larger cells in 2D, where
+# crossings dominate, than in 3D, where a 27-cell scan is dearer (docs/engine.md).
 CELL_FACTOR = {2: 1.2, 3: 0.65}
 
 
@@ -267,14 +262,9 @@ def auto_cell_size(config: Config) -> float:
 def auto_cell_aspect(config: Config) -> float:
     """Stream-wise cells longer than the others in a driven channel.
 
-    The mean flow carries particles along x across many cells between collisions (10-35 crossings
-    per collision in the 2D channels of the benchmark). Measured at the benchmark's start of flow:
-    x cells 2-4 times longer were 1.5x faster in the 2D channel (N = 1e4, nu = 0.1) and 2 times
-    longer 1.16x faster in the 3D duct (N = 124k); without walls or gravity there is no mean flow.
-    In the co-moving frame (the default there) the mean flow crosses no cells and square cells are
-    best again: from the thesis plates' checkpoint at t = 143, aspect 1 did 189 k collisions per CPU
-    second and aspect 2 164 k (3e6 events each, one run); the developed `make demo` channel (nu = 0.1,
-    N = 229): 731 k and 446 k.
+    The mean flow carries particles along x across many cells between collisions; longer x cells
+    cut those crossings in the lab frame. In the co-moving frame the mean flow crosses no cells, and
+    square cells are best again (docs/engine.md).
     """
     if config.cell_aspect:
         return config.cell_aspect

@@ -1,6 +1,7 @@
 """The numba event-driven engine.
 
-Modules by role: `codes` (integer codes and array columns), `roots` (stable event-time roots),
+Modules by role: `bundles` (the state as five named bundles of arrays, the kernels' arguments),
+`codes` (integer codes and array columns), `roots` (stable event-time roots),
 `calendar` (the priority queue), `cells` (cell lists), `predict` ("when is the next event?"),
 `collide` ("run it": the pair, wall and TC rules), `frame` (the co-moving frame), `reorder` (memory
 locality), `loop` (the event loop `advance`). Importing this package compiles nothing; the first
@@ -33,6 +34,6 @@ def _cache_dir() -> str:
 _previous = numba.config.CACHE_DIR
 numba.config.CACHE_DIR = _cache_dir()
 try:  # decorate every kernel while the cache directory points at this source version
-    from . import calendar, cells, codes, collide, frame, loop, predict, reorder, roots  # noqa: F401
+    from . import bundles, calendar, cells, codes, collide, frame, loop, predict, reorder, roots  # noqa: F401
 finally:
     numba.config.CACHE_DIR = _previous

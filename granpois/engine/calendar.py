@@ -8,11 +8,7 @@ in L1, so taking the first event is an index step and the next ones are known ex
 prefetches their rows). Later events are appended to one of `nb` cyclic buckets, or to the overflow
 bucket beyond `cur + nb`. When the run is used up, the next bucket is sorted into it.
 
-Why not one binary heap over all particles (as up to schema 3): its sift runs ~log2(N) levels
-deep, and below the top levels each one misses the caches. Timed inside the event loop (3D,
-nu = 0.15, cycle counter) the heap took 269 / 601 / 1462 cycles per event at N = 4000 / 125000 /
-1e6 (18 / ~25 / 30 % of an event); this calendar takes ~200 / ~300 / ~600, and an append to a
-bucket touches two lines.
+Why a calendar and not a binary heap over all particles: docs/engine.md.
 
 Entries are never removed: an entry is valid while its key is the particle's `event_t` (and, in a
 bucket, while that time still falls in the bucket). A rescheduled particle leaves a stale entry
@@ -42,7 +38,7 @@ BUCKET_EVENTS = 32  # events per bucket the width aims at: the run's length (16 
 ADAPT_EVERY = 256  # buckets between checks of the width
 CHUNK_IDS = 15  # ids per chunk; its 16th int32 links the chunk to the next one
 BIN_SORT_MAX = 128  # runs up to this long are sorted by bins (`_bin_sort`; stack space: 24 bytes each) ...
-SORT_BINS = 128  # ... into this many bins (32 / 64 / 128 bins: 1135 / 991 / 903 cycles a sort in the loop)
+SORT_BINS = 128  # ... into this many bins
 SORT_BINS_1 = SORT_BINS + 1  # (a literal for the stack array of their starts)
 
 # cal (int64) slots
@@ -125,13 +121,8 @@ def _before(a, b):
 def _bin_sort(run_key, run_id, lo, hi):
     """Sort at most BIN_SORT_MAX entries lo:hi stably: a counting sort into SORT_BINS bins across the
     keys' range, then an insertion pass, which finds the entries nearly in order (it moves only those
-    that share a bin) and puts a NaN first, where the loop meets it at once. A plain insertion sort's
-    compares are coin tosses to the branch predictor, as a bucket's entries come in no order.
-    In the event loop (cycle counter, 3D, nu = 0.4, N = 4000) a bucket's sort (~38 entries, 0.03 times
-    per event) took ~900 cycles against ~3500 for Shell's sort and ~1750 for a branchless sort by
-    ranks (each entry's rank counted by n vectorised compares), though that one was the fastest of
-    the three alone (random keys, sorted over and over: the branch predictor learns a loop it runs
-    back to back)."""
+    that share a bin) and puts a NaN first, where the loop meets it at once. (A plain insertion
+    sort's compares are coin tosses to the branch predictor: docs/engine.md.)"""
     n = hi - lo
     keys = stack_floats(BIN_SORT_MAX)
     ids = stack_ints(BIN_SORT_MAX)

@@ -3,8 +3,7 @@
 `kernel` is numba's njit with the on-disk cache and without the NRT (numba's reference-counting
 runtime). The hot kernels only read and write arrays the caller owns; they never allocate. With the
 NRT on, numba still emits atomic reference-count updates for array arguments around calls and raise
-paths, and in this engine they cost ~40 % of a prediction (measured: a full 27-cell prediction
-658 -> 399 ns, a crossing's partial one 412 -> 204 ns, 3D N = 4000). A kernel that allocates
+paths, a large part of a prediction's cost (docs/engine.md). A kernel that allocates
 does not compile under `kernel` (numba refuses), so the rule enforces itself; allocating helpers
 (renumbering, calendar build) keep plain `njit(cache=True)`.
 
@@ -12,8 +11,8 @@ Division follows IEEE 754 (numba's "numpy" error model): x / 0 is inf or nan, no
 ZeroDivisionError. Kernels report errors by status code, never by exception, and the branchless
 roots (roots.pair_time) compute quotients they then discard.
 
-`inlined` is `kernel` inlined into its caller by numba itself: for the pair scan and the axis events,
-which take many array arguments and run several times per prediction (1.14-1.25x, 3D N = 4000).
+`inlined` is `kernel` inlined into its caller by numba itself: for the pair scan, the axis events,
+the calendar's fast paths and the event handlers, which take many array arguments.
 
 `prefetch(a, i)` asks the CPU to start loading row i of array a into the cache and returns at once
 (LLVM's llvm.prefetch; it never faults and changes no result). Beyond the L2 cache an event waits

@@ -16,8 +16,8 @@ INF = math.inf
 SCAN_BATCH = 64  # neighbours collected before their pair times are computed (stack space: 8 bytes each)
 REL_SIZE = 6 * SCAN_BATCH  # their relative positions and velocities (see _earliest_of)
 SHIFT_SIZE = 3 * SCAN_BATCH  # their periodic image shifts, at the box's faces (see _scan)
-# from here on the state outgrows the caches: the prefetching scan (0.99x at N = 20000, 1.01x at
-# 40000, 3D, back to back) and the loop's prefetch one event ahead (loop._prefetch_ahead)
+# from here on the state outgrows the caches: the prefetching scan and the loop's prefetch one event
+# ahead (loop._prefetch_ahead) take over (docs/engine.md)
 BEYOND_CACHE_N = 32768
 GATHER, PREFETCH = 1, 2  # modes of _scan_interior
 
@@ -79,9 +79,7 @@ def _scan(i, t, x, y, z, vx, vy, vz, p, cells, geo, g, layer):
     that a crossing along `axis` (dir 1: up, 0: down) brought into the neighbourhood. Neighbour
     cells and their periodic image shifts come from the wrap tables (see cells.wrap_tables), so the
     scan has no boundary branches. At the box's faces the neighbours are collected with their
-    shifts and merged like the interior's (`_merge_batch`): 1.02-1.05x on the thesis plates at
-    t = 225, where ~8 % of the scans are at the box's faces; 1.0x elsewhere (fixed events back to
-    back, same trajectory).
+    shifts and merged like the interior's (`_merge_batch`).
     """
     P, cellc, chead, cnext = p.P, p.cellc, cells.chead, cells.cnext
     ncell, wrap_cell, wrap_shift, dim = geo.ncell, geo.wrap_cell, geo.wrap_shift, geo.dim
@@ -144,26 +142,13 @@ def _scan(i, t, x, y, z, vx, vy, vz, p, cells, geo, g, layer):
 def _scan_interior(i, t, x, y, z, vx, vy, vz, P, corner, chead, cnext, n0, n1, lo0, hi0, lo1, hi1, lo2, hi2, g,
                    mode):
     """`_scan` for a cell away from the box's faces: the neighbour cells by plain index arithmetic
-    from the block's lowest cell `corner`, no image shifts. One dependent load less per cell than
-    the tables: the scan alone 1.1x faster at N = 4000 and 1.25x at N = 125000 (3D, nu = 0.15).
+    from the block's lowest cell `corner`, no image shifts (one dependent load less per cell).
 
-    mode (see _scan_mode): both walk the lists first, collecting the neighbours in batches, and
-    then compute the pair times (`_earliest_of`). PREFETCH (beyond the caches, and 2D) starts the
-    load of each one's row as it is found: in one pass each neighbour's load waited behind the
-    previous one's roots (with the branchless pair_time, back to back: 1.04-1.10x at N = 125000,
-    nu = 0.15, 1.05-1.23x at nu = 0.40, 1.07-1.09x on the thesis plates). GATHER (in cache, 3D)
-    takes each cell's head without a branch (stored always, counted if it is a particle other than
-    i), so only a second member (rare in 3D, where a cell holds ~0.3 particles) takes one:
-    1.05-1.07x at N = 4000, where the walk with a branch per cell was 0.95-0.97x the direct one.
-    Beyond the caches the branch per cell is better: predicted "empty", the CPU runs ahead to the
-    next cells' loads, where the branchless head makes it wait for each one (0.80-0.91x at
-    N = 1e6), hence PREFETCH keeps its own walk. In 2D a cell holds ~1.4 disks, so the
-    second-member branch is a coin toss, and GATHER was no faster there (1.26x against 1.27x for
-    PREFETCH over the direct scan below, 2D channel N = 1e4, nu = 0.3).
-    A third mode, DIRECT, computed each pair time as the lists were walked; with the vectorised
-    batch, PREFETCH beat it in 2D in cache (fixed events back to back, the same trajectory: 1.21x
-    and 1.26x on the 2D channels of N = 1e4 at nu = 0.1 and 0.3, 1.05x at nu = 0.01, 1.10x in the
-    periodic box of N = 1000), and it was dropped."""
+    mode (see _scan_mode): both walk the lists first, collecting the neighbours in batches, and then
+    compute the pair times (`_earliest_of`). PREFETCH (beyond the caches, and 2D) starts the load of
+    each one's row as it is found; GATHER (in cache, 3D) takes each cell's head without a branch
+    (stored always, counted if it is a particle other than i), so only a second member takes one.
+    Why each mode where: docs/engine.md."""
     best, partner, second, partner2 = INF, -1, INF, -1
     found = stack_ints(SCAN_BATCH)
     m = 0
@@ -223,13 +208,8 @@ def _merge_batch(t, x, y, z, vx, vy, vz, P, found, shift, shifted, m, best, part
     columns (the gather), then all their pair times are computed in one loop without branches,
     which LLVM vectorises (4 lanes of sqrt and division at once; the batch is padded with pairs
     that miss), and merged last, in the order found. IEEE sqrt and division are exact in every
-    lane, so the times, and the trajectory, are those of the loop one by one.
-
-    A call, not inlined: inlined into the scans (twice in each, at the three sites of `predict`)
-    the same code gained only 1.0-1.07x, as a call 1.32-1.39x at nu = 0.40 (N = 4000, 125000;
-    fixed events, back to back, the same trajectory), 1.5x on the thesis plates at t = 225 (whose
-    core is as dense), 1.02-1.09x at nu = 0.15 and 1.0x at N = 1e6; 1.10x in 2D at N = 1e6. Taking
-    each neighbour's relative state at collection instead of after the walk: 0.9x and slower."""
+    lane, so the times, and the trajectory, are those of the loop one by one. A call, not inlined
+    (docs/engine.md)."""
     b = SCAN_BATCH
     rel = stack_floats(REL_SIZE)  # one row of SCAN_BATCH per component: x, y, z, vx, vy, vz
     for q in range(m):
@@ -257,9 +237,8 @@ def _merge_batch(t, x, y, z, vx, vy, vz, P, found, shift, shifted, m, best, part
 @kernel
 def _consider(k, t, x, y, z, vx, vy, vz, sx, sy, sz, P, g, best, partner, second, partner2):
     """Merge the pair collision of (x, v) at time t with particle k, seen shifted by the periodic image
-    shift (sx, sy, sz), into the two earliest so far (x - xk - 0.0 compiles to x - xk).
-    A `kernel`, not `inlined`: numba's own inlining at its three call sites grew the cold compile from
-    22 to 30 s, and as a kernel the scans ran as fast (0.99-1.01x in cache, back to back)."""
+    shift (sx, sy, sz), into the two earliest so far (x - xk - 0.0 compiles to x - xk). A `kernel`,
+    not `inlined`: as fast, and a shorter cold compile."""
     xk, yk, zk, vxk, vyk, vzk = state_at(P, k, t, g)
     tk = t + pair_time(x - xk - sx, y - yk - sy, z - zk - sz, vx - vxk, vy - vyk, vz - vzk)
     if tk < second:

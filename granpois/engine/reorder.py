@@ -9,11 +9,7 @@ The cells are taken in tiles of TILE^dim (row-major inside a tile, the tiles row
 plain row-major order: a scan's 3^dim block then lies in 1 to 2^dim tiles (3.4 on average in 3D),
 whose particles are each a short run of slots, where in row-major order its particles sit in 9
 runs, one per row of 3 cells (in 3D ~1 particle each), so every small per-particle array (links,
-counters, times, event rows) costs a cache line per row. Back to back, fixed collisions, the same
-trajectory: median 1.06x in the 3D box of N = 125000 at nu = 0.15 (0.99-1.11x in seven runs of
-eight), 1.07-1.08x in the 2D channel of N = 1e6 at nu = 0.1, 1.02-1.11x (median 1.03x) on the
-thesis plates from t = 225, 0.99-1.00x in cache. Tiles of 2 or 8 measured the same as 4 within the
-noise; a Morton (Z-order) sort 0.95-0.98x of the tiles on the plates.
+counters, times, event rows) costs a cache line per row. Measurements: docs/engine.md.
 """
 
 import numpy as np
