@@ -129,10 +129,18 @@ class System:
     def t(self) -> float:
         return float(self.acc[codes.A_TNOW])
 
+    def __setattr__(self, name: str, value) -> None:
+        super().__setattr__(name, value)
+        self.__dict__.pop("_state", None)  # an array replaced: the bundles are built again when asked for
+
     @property
     def state(self) -> State:
-        """The bundles the kernels take (engine.bundles), over this System's arrays (not copied)."""
-        return build(self.arrays(), self.dim)
+        """The bundles the kernels take (engine.bundles), over this System's arrays (not copied);
+        built once, and again after an array attribute is replaced."""
+        state = self.__dict__.get("_state")
+        if state is None:
+            state = self.__dict__["_state"] = build(self.arrays(), self.dim)
+        return state
 
     # --- projections to a sample time: read-only, the stored state is not moved --------------
     # They return rows in original particle order (row k = particle k of the initial state),

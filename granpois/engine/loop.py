@@ -15,6 +15,7 @@ import math
 
 from numba import njit
 
+from .bundles import Calendar, Cells, Geometry, Ledgers, Particles, State
 from .calendar import cal_build, cal_first, cal_push, cal_reschedule_top
 from .cells import cell_insert, cell_remove, flat_cell
 from .codes import (A_TNOW, C_CROSS, C_EVENTS, C_FRAME_AT, C_LOG, C_PAIR, C_SORT_AT, C_STALE, C_WALL, CROSS, EV_KIND,
@@ -153,6 +154,26 @@ def _on_cross(i, code, t, s):
 def advance(s, t_stop, max_events, max_pairs):
     """Process the events of State s in time order up to t_stop / max_events / max_pairs pair
     collisions in total; returns (status, events processed)."""
+    return _advance(plain(s), t_stop, max_events, max_pairs)
+
+
+def plain(s):
+    """State s as a tuple of plain tuples: numba types those from a cached fingerprint of their
+    arrays (a few microseconds a call), where a namedtuple is typed in Python (~100 us)."""
+    return tuple(tuple(bundle) for bundle in s)
+
+
+@inlined
+def _named(t):
+    """The State of `plain(s)` again (inside a kernel: no copy)."""
+    return State(Particles(*t[0]), Cells(*t[1]), Calendar(*t[2]), Geometry(*t[3]), Ledgers(*t[4]))
+
+
+@njit(cache=True)
+def _advance(t, t_stop, max_events, max_pairs):
+    """`advance` on `plain(s)`: the event loop, and between its stops the renumbering and the frame's
+    boosts, which allocate (and so cannot run inside the loop's kernel)."""
+    s = _named(t)
     done = 0
     counts, params, acc = s.ledgers.counts, s.ledgers.params, s.ledgers.acc
     while True:
