@@ -40,7 +40,7 @@ def predict_all(s, t):
     cal_build(s.calendar)
 
 
-@kernel
+@inlined
 def _cross(i, code, t, s):
     """Move slot i into the neighbouring cell across face `code` (2*axis + up); wrap its position
     and image count across a periodic boundary."""
