@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test test-slow validate bench bench-scaling bench-thesis speed-error bench-report install clean clean-cache sweep sweep-mass-flow test-slurm
+.PHONY: demo test test-slow validate docs bench bench-scaling bench-thesis speed-error bench-report install clean clean-cache sweep sweep-mass-flow test-slurm
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -37,31 +37,35 @@ test-slow: $(STAMP)
 test-slurm: $(STAMP)
 	$(BIN)/python -m pytest -q -m slurm tests/test_slurm.py
 
-## validate: every physics check against theory; writes docs/VALIDATION.md (about 4 minutes)
+## validate: every physics check against theory; writes docs/validation.md (about 4 minutes)
 validate: $(STAMP)
-	$(BIN)/granpois validate --report docs/VALIDATION.md
+	$(BIN)/granpois validate --report docs/validation.md
 
-## bench: engine speed on the issue's cases (medians of 3 x 3 s), start-up and JIT times; writes
-## bench/results/engine_speed.* and startup.json and regenerates docs/PERFORMANCE.md (about 2-3 minutes)
+## docs: regenerate docs/config.md from the config's key table (granpois/config.py KEYS; seconds)
+docs: $(STAMP)
+	$(BIN)/python -m granpois.config_reference docs/config.md
+
+## bench: engine speed on nine cases (periodic boxes, 2D channels, the thesis plates, duct and dense case; medians of 3 x 3 s),
+## start-up and JIT times; writes bench/results/engine_speed.* and startup.json and regenerates docs/performance.md (about 2-3 minutes)
 bench: $(STAMP)
 	$(BIN)/python -m bench.engine_speed
 
 ## bench-scaling: ns per event and bytes per particle from N = 1e3 to 1e6, 2D and 3D periodic; into
-## bench/results/scaling.* and docs/PERFORMANCE.md (about 2 minutes)
+## bench/results/scaling.* and docs/performance.md (about 2 minutes)
 bench-scaling: $(STAMP)
 	$(BIN)/python -m bench.scaling
 
 ## bench-thesis: the chapter-5 plates run (N = 123759, t = 225) on one core; into bench/results/thesis_run.*
-## and docs/PERFORMANCE.md (up to 25 minutes: stopped at GRANPOIS_THESIS_MAX_S = 1500 s and extrapolated)
+## and docs/performance.md (up to 25 minutes: stopped at GRANPOIS_THESIS_MAX_S = 1500 s and extrapolated)
 bench-thesis: $(STAMP)
 	$(BIN)/python -m bench.thesis_run
 
 ## speed-error: statistical error against CPU time, and the bias of each speed knob (t_c, frame interval,
-## N, bin width); into bench/results/speed_error.json, docs/speed_error.png, docs/PERFORMANCE.md (about 10 minutes)
+## N, bin width); into bench/results/speed_error.json, docs/speed_error.png, docs/performance.md (about 10 minutes)
 speed-error: $(STAMP)
 	$(BIN)/python -m bench.speed_error
 
-## bench-report: regenerate docs/PERFORMANCE.md from bench/results/ (seconds; measures nothing)
+## bench-report: regenerate docs/performance.md from bench/results/ (seconds; measures nothing)
 bench-report: $(STAMP)
 	$(BIN)/python -m bench.report
 

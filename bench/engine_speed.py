@@ -1,4 +1,4 @@
-"""`make bench`: engine speed on the issue's cases, start-up times, and docs/PERFORMANCE.md.
+"""`make bench`: engine speed on nine cases, start-up times, and docs/performance.md.
 
 Each case runs in a fresh process (bench.measure): built from the lattice, warmed up (2 collisions
 per particle, so the lattice has melted and the caches are warm), then timed REPEATS x SECONDS; the

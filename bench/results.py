@@ -1,6 +1,6 @@
 """Where the suites keep their numbers: one JSON (and a CSV of its table) per suite in bench/results/.
 
-A suite rewrites only its own files and then regenerates docs/PERFORMANCE.md from all of them, so
+A suite rewrites only its own files and then regenerates docs/performance.md from all of them, so
 each section of the document keeps the latest measured results of its own suite.
 """
 
@@ -13,7 +13,7 @@ import math
 from pathlib import Path
 
 RESULTS_DIR = Path("bench/results")
-DOC_PATH = Path("docs/PERFORMANCE.md")
+DOC_PATH = Path("docs/performance.md")
 
 
 def _finite(x):
@@ -51,7 +51,7 @@ def load_all(results_dir: Path | None = None) -> dict:
 
 
 def regenerate(results_dir: Path | None = None, doc_path: Path | None = None) -> Path:
-    """Rewrite docs/PERFORMANCE.md from every suite's latest JSON."""
+    """Rewrite docs/performance.md from every suite's latest JSON."""
     from .report import render
 
     doc_path = doc_path or DOC_PATH

@@ -1,7 +1,7 @@
 """`make bench-scaling`: cost per event and memory from N = 1e3 to 1e6 (2D and 3D periodic, elastic).
 
 The cost per event of an event-driven code should not grow with N beyond the heap's log N and the
-caches: the issue's goal is at most 1.5x over the three decades, and engine state O(N) at under 300
+caches: the goal is at most 1.5x over the three decades, and engine state O(N) at under 300
 bytes per particle. Each N is a fresh process (bench.measure), timed REPEATS x SECONDS after the
 usual warm-up, at nu = 0.15 with g = 0.
 """

@@ -14,7 +14,7 @@ frames and checkpoints included):
 2. Systematic error against speed, one knob at a time: the TC duration t_c, the frame interval,
    N (finite size in a periodic box, against Enskog) and the bin width.
 
-Results: bench/results/speed_error.json, docs/speed_error.png, and the section of docs/PERFORMANCE.md
+Results: bench/results/speed_error.json, docs/speed_error.png, and the section of docs/performance.md
 (bench.speed_error_report). Run directories: runs/speed_error/ (replaced on every run).
 """
 

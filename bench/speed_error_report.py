@@ -1,4 +1,4 @@
-"""The 'Speed against error' section of docs/PERFORMANCE.md, from bench/results/speed_error.json.
+"""The 'Speed against error' section of docs/performance.md, from bench/results/speed_error.json.
 
 Every sentence with a number is computed from the measured results; the prose says how to read them.
 """

@@ -260,7 +260,7 @@ def test_rule_table(modes, cross, label):
 
 
 def test_docs_rule_table_is_the_code_table():
-    text = (Path(__file__).parents[1] / "docs" / "SPECTRUM.md").read_text()
+    text = (Path(__file__).parents[1] / "docs" / "spectrum.md").read_text()
     rows = re.findall(r"^\| (\d) \| ([a-z ]+) \|", text, re.M)
     assert [label for _, label in rows] == list(sp.LABELS)
 
