@@ -1,5 +1,5 @@
 """The benchmark suites' pure parts: the 1/sqrt(t) statistics, the thesis-run extrapolation, the memory
-fit and the docs/PERFORMANCE.md generator (on synthetic results; nothing here is timed)."""
+fit and the docs/performance.md generator (on synthetic results; nothing here is timed)."""
 
 import math
 
@@ -271,12 +271,12 @@ def test_law_summary_prefactor():
     assert law_summary(spread, 1.0, 4.0, key="se_spread")["fit"]["a_fixed"] == pytest.approx(0.1)
 
 
-def test_render_appends_the_hand_kept_history(tmp_path, monkeypatch):
-    history = tmp_path / "HISTORY.md"
-    history.write_text("## Optimisations\n\n| change | gain |\n")
-    monkeypatch.setattr(report, "HISTORY", history)
+def test_render_appends_the_hand_kept_peer_comparison(tmp_path, monkeypatch):
+    peers = tmp_path / "peers.md"
+    peers.write_text("## Optimisations\n\n| change | gain |\n")
+    monkeypatch.setattr(report, "PEERS", peers)
     text = report.render({})
     assert text.rstrip().endswith("| change | gain |")
     assert text.index("## Optimisations") > text.index("## Engine speed")
-    monkeypatch.setattr(report, "HISTORY", tmp_path / "absent.md")
+    monkeypatch.setattr(report, "PEERS", tmp_path / "absent.md")
     assert "## Optimisations" not in report.render({})
