@@ -100,7 +100,7 @@ def test_shipped_configs_are_valid(path):
     assert cfg.n_particles >= 1
 
 
-def test_readme_documents_every_key():
-    readme = (ROOT / "README.md").read_text()
+def test_config_reference_documents_every_key():
+    reference = (ROOT / "docs" / "config.md").read_text()
     for key in C.KEYS:
-        assert f"| `{key}` |" in readme, key
+        assert f"| `{key}` |" in reference, key
