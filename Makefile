@@ -14,7 +14,8 @@ $(STAMP): pyproject.toml
 
 install: $(STAMP)
 
-## demo: run configs/demo.toml (2D channel, a few seconds) into runs/demo/, its tables (bin, vdf, spectrum) and their plots
+## demo: run configs/demo.toml (2D channel; ~10 s once compiled) into runs/demo/, its tables (bin, vdf, spectrum)
+## and their plots
 demo: $(STAMP)
 	$(BIN)/granpois run configs/demo.toml --force
 	$(BIN)/granpois bin runs/demo -q
@@ -45,8 +46,9 @@ validate: $(STAMP)
 docs: $(STAMP)
 	$(BIN)/python -m granpois.config_reference docs/config.md
 
-## bench: engine speed on nine cases (periodic boxes, 2D channels, the thesis plates, duct and dense case; medians of 3 x 3 s),
-## start-up and JIT times; writes bench/results/engine_speed.* and startup.json and regenerates docs/performance.md (about 2-3 minutes)
+## bench: engine speed on nine cases (periodic boxes, 2D channels, the thesis plates, duct and dense case;
+## medians of 3 x 3 s), start-up and JIT times; writes bench/results/engine_speed.* and startup.json and
+## regenerates docs/performance.md (about 3-4 minutes)
 bench: $(STAMP)
 	$(BIN)/python -m bench.engine_speed
 
@@ -61,7 +63,7 @@ bench-thesis: $(STAMP)
 	$(BIN)/python -m bench.thesis_run
 
 ## speed-error: statistical error against CPU time, and the bias of each speed knob (t_c, frame interval,
-## N, bin width); into bench/results/speed_error.json, docs/speed_error.png, docs/performance.md (about 10 minutes)
+## N, bin width); into bench/results/speed_error.json, docs/speed_error.png, docs/performance.md (about 2-3 minutes)
 speed-error: $(STAMP)
 	$(BIN)/python -m bench.speed_error
 
