@@ -67,6 +67,18 @@ def test_no_path_outside_the_repository():
     assert not found, "paths outside the repository (cite papers and the thesis by title):\n" + "\n".join(found)
 
 
+DOC_PATH = re.compile(r"\bdocs/[\w.-]+\.(?:md|png)\b")
+
+
+def test_named_docs_exist():
+    """Every page or figure under docs/ that a text names (a message, a docstring, a page) exists."""
+    missing = [f"{path.relative_to(ROOT)}:{number}: {name}"
+               for path in tracked_text_files()
+               for number, line in enumerate(path.read_text(errors="replace").splitlines(), 1)
+               for name in DOC_PATH.findall(line) if not (ROOT / name).exists()]
+    assert not missing, "names of documents that do not exist (renamed or never written):\n" + "\n".join(missing)
+
+
 def test_markdown_links_resolve_inside_the_repository():
     bad = []
     for path in tracked_text_files():
