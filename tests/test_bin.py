@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from granpois.analysis import kinetic, profiles
+from granpois.analysis import kinetic, profiles, stats
 from granpois.analysis.binning import default_count, make_grid, per_frame_sums
 from granpois.analysis.frames import chunk_frames_for, open_run
 from granpois.cli import main
@@ -447,11 +447,11 @@ def test_integrated_time_of_known_series():
     """White noise: 1/2. AR(1) with rho: (1 + rho) / (2 (1 - rho)), 9.5 at rho = 0.9; within 20 %
     (the estimate's own noise at 2e4 samples is ~10 %)."""
     rng = np.random.default_rng(5)
-    assert profiles.integrated_time(rng.normal(size=20000)) < 0.6
+    assert stats.integrated_time(rng.normal(size=20000)) < 0.6
     x = np.zeros(20000)
     for t in range(1, len(x)):
         x[t] = 0.9 * x[t - 1] + rng.normal()
-    assert profiles.integrated_time(x) == pytest.approx(9.5, rel=0.2)
+    assert stats.integrated_time(x) == pytest.approx(9.5, rel=0.2)
 
 
 # --- transient ---------------------------------------------------------------------------------
@@ -494,6 +494,26 @@ def test_no_frames_and_bad_windows_are_clear_errors(tmp_path):
         assert needle in str(info.value)
     with pytest.raises(RunDirError, match="no run.h5"):
         profiles.compute(tmp_path)
+
+
+def test_bins_finer_than_the_data_are_refused(tmp_path):
+    """--bins narrower than d/4, or with fewer than one particle per bin and frame on average, is a
+    ConfigError (exit 2) naming --bins, the value and the limit, not a table of nan. W = 12, N = 24:
+    48 bins are 0.25 d wide (allowed), 49 are narrower; 24 bins hold 1 particle each on average
+    (allowed), 25 hold 0.96."""
+    yc, pos, vel = exact_frames(PROFILES["parabola"][0])
+    run_dir = write_run(tmp_path / "r", channel(), np.arange(4.0), pos, vel)
+    assert profiles.compute(run_dir, profiles.BinOptions(bins=(24,))).grid.counts == (24,)
+    for bins, needles in [(100000, ["--bins 100000", "0.00012 d wide along y", "d/4 = 0.25 d", "at most 48 bins"]),
+                          (49, ["--bins 49", "d/4 = 0.25 d"]),
+                          (25, ["--bins 25", "24 particles in 25 bins is 0.96 per bin per frame", "at least 1",
+                                "at most 24 bins"])]:
+        with pytest.raises(ConfigError) as info:
+            profiles.compute(run_dir, profiles.BinOptions(bins=(bins,)))
+        assert all(n in str(info.value) for n in needles), str(info.value)
+    result = CliRunner().invoke(main, ["bin", str(run_dir), "--bins", "100000"])
+    assert result.exit_code == 2 and "--bins 100000" in result.output and "d/4" in result.output, result.output
+    assert not (run_dir / "fields.csv").exists()
 
 
 # --- a real run --------------------------------------------------------------------------------

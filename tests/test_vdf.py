@@ -269,6 +269,56 @@ def test_bimodal_p_uy_is_found_and_the_others_are_unimodal(known):
                 assert other["kind"] == "unimodal", (label, comp, other)
 
 
+def noisy_groups(rng, density_of, total, groups=32, width=0.1, c_range=10.0):
+    """Histogram counts (1 + groups, bins) of `total` samples of a density: per group independent Poisson
+    counts with the bin integrals (Simpson over 8 sub-intervals) as means; totals, then the
+    delete-one-group histograms. Returns (edges, centres, counts)."""
+    from granpois.analysis import stats
+
+    edges = vdf.histogram_edges(c_range, width)
+    sub = np.linspace(0.0, 1.0, 9)
+    xs = edges[:-1, None] + width * sub[None, :]
+    simpson = np.array([1, 4, 2, 4, 2, 4, 2, 4, 1]) / 24.0
+    mean = (density_of(xs) @ simpson) * width * total / groups
+    return edges, 0.5 * (edges[1:] + edges[:-1]), stats.delete_one(rng.poisson(mean, size=(groups, len(mean))) * 1.0)
+
+
+def test_tail_fits_recover_known_parameters_from_noisy_histograms():
+    """Poisson-noisy histograms of 4e5 samples of P(c) = C exp(-gamma |c|^alpha) (unit variance) in 32
+    jackknife groups (as vdf uses at most; the jackknife's own error is then ~13%): both methods, both sides recover alpha, gamma and C within Z errors, alpha's error
+    below 0.05, for alpha = 1 and 1.5 (the scipy least-squares and Brent minimiser behind the fits)."""
+    rng = np.random.default_rng(11)
+    for alpha in (1.0, 1.5):
+        g, C, _ = stretched_params(alpha)
+        edges, _, loo = noisy_groups(rng, lambda c: C * np.exp(-g * np.abs(c) ** alpha), 4e5)
+        for side in vdf.SIDES:
+            for method, fit in zip(vdf.METHODS, vdf.tail_fits(edges, loo, 1.0, 10, side)):
+                assert fit["status"] == "fitted" and fit["errors"] == "jackknife (32 groups)", fit
+                assert abs(fit["alpha"] - alpha) < Z * fit["alpha_err"] and fit["alpha_err"] < 0.05, (method, fit)
+                assert abs(fit["gamma"] - g) < Z * fit["gamma_err"] and abs(fit["C"] - C) < Z * fit["C_err"], fit
+
+
+def test_peaks_are_recovered_from_a_noisy_bimodal_histogram():
+    """An equal mixture of N(-+1, 0.5^2) (in c), 4e5 samples with Poisson noise in 32 groups: bimodal,
+    peaks at -+x* (x* = tanh(4 x*) = 0.99933, the mixture's maxima) within Z errors and 0.03, heights
+    within 2% of the density there; a single N(0, 1) of the same size is unimodal at 0 within 0.03."""
+    rng = np.random.default_rng(12)
+    gauss = lambda c, m, s: np.exp(-0.5 * ((c - m) / s) ** 2) / (s * math.sqrt(2 * math.pi))  # noqa: E731
+    mix = lambda c: 0.5 * (gauss(c, -MIX_A, MIX_S) + gauss(c, MIX_A, MIX_S))  # noqa: E731
+    _, centres, loo = noisy_groups(rng, mix, 4e5)
+    pk = vdf.find_peaks(centres, loo, 0.1, 0.1, 5.0)
+    x = 1.0
+    for _ in range(50):
+        x = MIX_A * math.tanh(MIX_A * x / MIX_S**2)
+    assert pk["kind"] == "bimodal", pk
+    for k, sign in enumerate((-1.0, 1.0)):
+        assert abs(pk["c"][k] - sign * x) < min(0.03, Z * pk["c_err"][k]), pk
+        assert pk["H"][k] == pytest.approx(float(mix(np.array(x))), rel=0.02)
+    _, centres, loo = noisy_groups(rng, lambda c: gauss(c, 0.0, 1.0), 4e5)
+    one = vdf.find_peaks(centres, loo, 0.1, 0.1, 5.0)
+    assert one["kind"] == "unimodal" and abs(one["c"][0]) < min(0.03, Z * one["c_err"][0]), one
+
+
 def test_chunked_reading_gives_the_same_result(tmp_path):
     rng = np.random.default_rng(8)
     F, per = 30, 200
@@ -431,7 +481,10 @@ def test_cli_end_to_end(elastic_run):
 
 
 # --- error paths and the duct ---------------------------------------------------------------------------
-def test_empty_and_thin_bins_give_clear_errors_and_thin_tails_are_not_fitted(tmp_path):
+def test_empty_and_thin_bins_are_not_estimated_and_thin_tails_are_not_fitted(tmp_path):
+    """A chosen bin without particles, without spread, or with fewer than 100 samples is written as "not
+    estimated" with its reason (tails, summary, a warning; no distribution file), and the other chosen
+    bins are analysed as usual; the command exits 0."""
     rng = np.random.default_rng(3)
     F = 10
     pos = frames_in_bins(rng, 3, 20, F, 2.0, 8.0)
@@ -442,27 +495,73 @@ def test_empty_and_thin_bins_give_clear_errors_and_thin_tails_are_not_fitted(tmp
     vel = rng.normal(size=(F, 60, 2))
     vel[:, 40:, 1] = 0.7  # bin 4: u_y = 0 in every sample
     run_dir = write_run(tmp_path / "r", channel(8.0), np.arange(F) * 1.0, pos, vel)
-    cases = [(("wall",), "bin wall (bin 1, y = 1) holds no particles in the window t = 0 .. 9"),
-             (("3",), "bin bin3 (bin 3, y = 5) holds no particles"),
-             (("4",), "bin bin4 (bin 4, y = 7): u_y is the same in every sample (sigma = 0)")]
-    for spec, needle in cases:
-        with pytest.raises(ConfigError) as info:
-            vdf.compute(run_dir, vdf.VdfOptions(nbins=(4,), bins=spec, t_from=0.0))
-        assert needle in str(info.value), str(info.value)
+    r = vdf.compute(run_dir, vdf.VdfOptions(nbins=(4,), bins=("wall", "2", "3", "4"), t_from=0.0))
+    reasons = {c["label"]: c.get("not_estimated") for c in r.chosen}
+    assert reasons["wall"].startswith("no particles in the window t = 0 .. 9")
+    assert reasons["bin3"].startswith("no particles")
+    assert reasons["bin4"].startswith("u_y is the same in every sample (sigma = 0)")
+    assert reasons["bin2"] is None and r.samples[1] == 400
+    for label in ("wall", "bin3", "bin4"):
+        assert any(f"bin {label} (bin " in w and "is not estimated: " + reasons[label] in w for w in r.warnings)
+        rows = [t for t in r.tails if t["bin"] == label]
+        assert len(rows) == 2 * 2 * 2 and all(t["status"] == "not estimated: " + reasons[label] for t in rows)
+        assert all(t["alpha"] is None for t in rows)
+        assert r.peaks[label]["x"]["kind"] == "not estimated"
     # a bin of 400 samples is enough for moments but not for tails: they are "not fitted", not numbers
-    r = vdf.compute(run_dir, vdf.VdfOptions(nbins=(4,), bins=("2",), t_from=0.0))
-    assert r.samples[1] == 400
-    assert all(t["status"].startswith("not fitted: ") and t["alpha"] is None for t in r.tails)
-    assert "histogram bins with >= 10 counts from |c| = 1 outward (need 4)" in r.tails[0]["status"]
+    tails2 = [t for t in r.tails if t["bin"] == "bin2"]
+    assert all(t["status"].startswith("not fitted: ") and t["alpha"] is None for t in tails2)
+    assert "histogram bins with >= 10 counts from |c| = 1 outward (need 4)" in tails2[0]["status"]
     assert any("fewer than 100 samples" in n for n in r.notes)  # the empty and the other thin bins
     assert np.isnan(r.moments["kurtosis"][:, 0]).all()  # the empty bin's moments are nan
     paths, _ = vdf.write(r, "granpois vdf test")
+    assert sorted(p.name for p in paths if p.name.startswith("vdf_bin") or p.name == "vdf_wall.csv") == ["vdf_bin2.csv"]
     rows = [line.split(",") for line in (run_dir / "vdf_tails.csv").read_text().splitlines() if not line.startswith("#")]
-    assert rows[1][5].startswith("not fitted") and rows[1][6] == "" and rows[1][7] == ""
-    # too few samples for a distribution
+    assert rows[1][0] == "wall" and rows[1][5].startswith("not estimated: no particles") and rows[1][6] == ""
+    summary = tomllib.loads((run_dir / "vdf_summary.toml").read_text())
+    entry = {b["label"]: b for b in summary["bins"]}
+    assert entry["wall"]["estimated"] is False and entry["wall"]["not_estimated"] == reasons["wall"]
+    assert "file" not in entry["wall"] and entry["bin2"]["file"] == "vdf_bin2.csv"
+    # too few samples for a distribution: not estimated, through the command too (exit 0, a warning)
     thin = write_run(tmp_path / "thin", channel(8.0), np.arange(2) * 1.0, pos[:2], vel[:2])
-    with pytest.raises(ConfigError, match=r"holds only 80 samples \(particle-frames\).*needs >= 100"):
-        vdf.compute(thin, vdf.VdfOptions(nbins=(4,), bins=("2",), t_from=0.0))
+    r = vdf.compute(thin, vdf.VdfOptions(nbins=(4,), bins=("2",), t_from=0.0))
+    assert r.chosen[0]["not_estimated"].startswith("only 80 samples (particle-frames) in the window t = 0 .. 1; "
+                                                   "a distribution needs >= 100")
+    result = CliRunner().invoke(click.Group(commands=[vdf_command]), ["vdf", str(thin), "--nbins", "4", "--bins", "2",
+                                                                        "--from", "0"])
+    assert result.exit_code == 0, result.output
+    assert "warning: bin bin2 (bin 2, y = 3) is not estimated: only 80 samples" in result.output
+    assert (thin / "vdf_tails.csv").exists() and not (thin / "vdf_bin2.csv").exists()
+
+
+@pytest.fixture(scope="module")
+def dilute_run(tmp_path_factory):
+    """A short run of a wide dilute channel like configs/bimodality_nu0.01.toml (nu = 0.01, W = 200, e_n =
+    0.9, beta_w = 0) but short: L = 60 (153 disks), t_end = 20 (21 frames): about 3200 samples in all,
+    ~24 per bin of the default 133-bin grid (eq. 2.22)."""
+    from granpois.simulation import Run
+
+    run_dir = tmp_path_factory.mktemp("dilute") / "run"
+    cfg = from_dict({"geometry": "channel", "e_n": 0.9, "e_w": 1.0, "beta_w": 0.0, "nu": 0.01, "W_d": 200.0,
+                     "L_W": 0.3, "t_end": 20.0, "frame_dt": 1.0, "seed": 1})
+    Run.create(cfg, run_dir).advance(quiet=True)
+    return run_dir
+
+
+def test_a_short_dilute_run_gets_a_coarser_default_grid(dilute_run):
+    """By default vdf coarsens the grid until the named bins hold >= 100 samples (a note says so) and
+    analyses them; with the fine grid asked for, the thin named bins are not estimated (a warning each),
+    the command still exits 0 and writes its tables."""
+    r = vdf.compute(dilute_run, vdf.VdfOptions())
+    assert r.grid.counts[0] < 133 and any("vdf uses" in n and "--nbins" in n for n in r.notes), r.notes
+    assert [c["label"] for c in r.chosen] == ["wall", "intermediate", "centre"]
+    assert all("not_estimated" not in c and r.samples[c["flat"]] >= vdf.MIN_SAMPLES for c in r.chosen)
+    group = click.Group(commands=[vdf_command])
+    result = CliRunner().invoke(group, ["vdf", str(dilute_run), "--nbins", "133"])
+    assert result.exit_code == 0, result.output
+    assert "is not estimated: only" in result.output and "wrote " in result.output
+    rows = (dilute_run / "vdf_tails.csv").read_text().splitlines()
+    assert any(',"not estimated: only ' in line for line in rows)  # quoted: the reason holds a comma
+    assert not (dilute_run / "vdf_wall.csv").exists()
 
 
 def test_duct_bins_components_and_files(tmp_path):

@@ -22,14 +22,15 @@ import numpy as np
 AXIS_NAMES = ("x", "y", "z")
 
 
-def default_count(length: float) -> int:
-    """Bins across `length` whose width is closest to 1.5 d with d <= w <= 2d (eq. 2.22)."""
-    if length <= 2.0:
-        return 1
-    candidates = [n for n in (math.floor(length / 1.5), math.ceil(length / 1.5)) if n >= 1 and 1.0 <= length / n <= 2.0]
-    if not candidates:
-        return math.ceil(length / 2.0)
-    return min(candidates, key=lambda n: abs(length / n - 1.5))
+def default_count(length: float, odd: bool = False) -> int:
+    """Divisions of `length` (in d) of width closest to 1.5 d within d <= w <= 2 d (eq. 2.22; a tie goes
+    to the fewer); `odd`: an odd count. Too short for the rule (length < d): the count nearest to it."""
+    guess = max(1, round(length / 1.5))
+    fits = [n for n in range(max(1, guess - 3), guess + 4)
+            if 1.0 - 1e-9 <= length / n <= 2.0 + 1e-9 and (not odd or n % 2 == 1)]
+    if not fits:
+        return guess + 1 if odd and guess % 2 == 0 else guess
+    return min(fits, key=lambda n: (abs(length / n - 1.5), n))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -120,6 +121,27 @@ def make_grid(edges, walls, bins: tuple | None = None) -> BinGrid:
         if n < 1:
             raise ValueError(f"--bins: {n} bins along {AXIS_NAMES[a]}; need at least 1")
     return BinGrid(edges, axes, counts)
+
+
+MIN_WIDTH = 0.25  # narrowest bin that `--bins` may ask for: d/4
+MIN_PER_BIN = 1.0  # fewest particles per bin and frame, on average, that `--bins` may ask for
+
+
+def check_resolution(grid: BinGrid, n_particles: int, option: str = "--bins") -> None:
+    """Refuse an asked-for grid finer than the data can fill: bins narrower than MIN_WIDTH (d/4) along a
+    binned axis, or fewer than MIN_PER_BIN particles per bin per frame on average (n_particles / bins).
+    Raises ValueError naming `option`, the value and the limit."""
+    value = ",".join(map(str, grid.counts))
+    for a, n in zip(grid.axes, grid.counts):
+        width = grid.edges[a] / n
+        if width < MIN_WIDTH:
+            most = max(1, math.floor(grid.edges[a] / MIN_WIDTH))
+            raise ValueError(f"{option} {value}: bins {width:.3g} d wide along {AXIS_NAMES[a]}; the narrowest allowed is "
+                             f"d/4 = {MIN_WIDTH:g} d (at most {most} bins across {grid.edges[a]:g} d)")
+    per_bin = n_particles / grid.n_bins
+    if per_bin < MIN_PER_BIN:
+        raise ValueError(f"{option} {value}: {n_particles} particles in {grid.n_bins} bins is {per_bin:.3g} per bin per "
+                         f"frame on average; need at least {MIN_PER_BIN:g} (at most {int(n_particles / MIN_PER_BIN)} bins)")
 
 
 def per_frame_sums(index: np.ndarray, n_bins: int, weights=()) -> tuple[np.ndarray, list]:

@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import os
 import shlex
 from pathlib import Path
 
@@ -35,9 +34,10 @@ import numpy as np
 
 from ..errors import ConfigError, RunDirError
 from ..io import STRESS_OBSERVABLE as STRESS
-from . import kinetic
-from .binning import AXIS_NAMES, BinGrid, make_grid, per_frame_sums
+from . import kinetic, output, stats
+from .binning import AXIS_NAMES, BinGrid, check_resolution, make_grid, per_frame_sums
 from .frames import RunInfo, iter_frames, open_run, read_observable
+from .stats import jackknife_se, leave_one_out, merge_blocks
 
 ACC_BYTES = 64 * 2**20  # sub-block table
 MAX_SUBBLOCKS = 2**15
@@ -203,34 +203,6 @@ class Accumulator:
             self.sums[name][keys] += np.add.reduceat(value, first, axis=0)
 
 
-def group(sums: dict, m: int, n_frames: int, base: int) -> dict:
-    """Merge sub-blocks into blocks of m sub-blocks (m*base frames); the remainder joins the last."""
-    m0 = next(iter(sums.values())).shape[0]
-    n_blocks = max(1, n_frames // (m * base))
-    which = np.minimum(np.arange(m0) // m, n_blocks - 1)
-    first = np.flatnonzero(np.diff(which, prepend=-1))
-    return {k: np.add.reduceat(v, first, axis=0) for k, v in sums.items()}
-
-
-def leave_one_out(blocks: dict) -> dict:
-    """Totals (index 0) followed by the M delete-one-block sums (index 1..M)."""
-    out = {}
-    for k, v in blocks.items():
-        total = v.sum(axis=0)
-        out[k] = np.concatenate([total[None], total[None] - v], axis=0)
-    return out
-
-
-def jackknife_se(theta: np.ndarray) -> np.ndarray:
-    """SE from delete-one estimates theta[1:] (theta[0] is the full estimate), along axis 0."""
-    loo = theta[1:]
-    m = loo.shape[0]
-    if m < 2:
-        return np.full(theta.shape[1:], np.nan)
-    with np.errstate(invalid="ignore"):
-        return np.sqrt((m - 1) / m * ((loo - loo.mean(axis=0)) ** 2).sum(axis=0))
-
-
 # --- fields ------------------------------------------------------------------------------------
 def _fields(s: dict, grid: BinGrid, dim: int, opts: BinOptions) -> dict:
     """Per-bin fields (batch, n_bins) from (batch of) sums."""
@@ -317,13 +289,6 @@ def _line(v: np.ndarray, shape: tuple, axis_pos: int) -> np.ndarray:
     return x
 
 
-def _fit_slope(s: np.ndarray, y: np.ndarray, deg: int, at: float) -> np.ndarray:
-    """Least-squares polynomial of degree deg through (s_k, y[:, k]); its derivative at s = at."""
-    A = np.vander(s - at, deg + 1, increasing=True)  # columns 1, (s-at), (s-at)^2
-    coef = np.linalg.pinv(A) @ y.T  # (deg+1, batch); NaNs propagate
-    return coef[1]
-
-
 def _wall(T, U, s, wall_fit: int) -> dict:
     """Wall-bin values and wall gradients of one wall; rows ordered from the wall (distance s) inward.
 
@@ -334,8 +299,8 @@ def _wall(T, U, s, wall_fit: int) -> dict:
     k_fit = min(wall_fit, len(s))
     if k_fit >= 2:
         deg = min(2, k_fit - 1)
-        out["dUx_dn"] = _fit_slope(s[:k_fit], U[:, :k_fit], deg, s[0])
-        out["dT_dn"] = _fit_slope(s[:k_fit], T[:, :k_fit], deg, s[0])
+        out["dUx_dn"] = stats.slope_at(s[:k_fit], U[:, :k_fit], deg, s[0])
+        out["dT_dn"] = stats.slope_at(s[:k_fit], T[:, :k_fit], deg, s[0])
     else:
         out["dUx_dn"] = out["dT_dn"] = np.full(T.shape[0], np.nan)
     return out
@@ -501,27 +466,6 @@ def _mean_flow(sums: dict) -> np.ndarray:
         return sums["s1"][:, 0, :].sum(axis=-1) / sums["c"].sum(axis=-1)
 
 
-def integrated_time(x: np.ndarray) -> float:
-    """Integrated autocorrelation time of a series, in samples (1/2 for white noise), by Geyer's
-    initial positive sequence: 1/2 + sum of rho(t) over the lag pairs (2k, 2k+1) as long as each
-    pair's sum stays positive. It keeps a weak slow tail under fast noise, which a fixed window drops."""
-    x = np.asarray(x, dtype=np.float64)
-    x = x[np.isfinite(x)]
-    n = len(x)
-    if n < 4:
-        return 0.5
-    x = x - x.mean()
-    f = np.fft.rfft(x, 2 * n)
-    acf = np.fft.irfft(f * np.conj(f))[:n]
-    if acf[0] <= 0:
-        return 0.5
-    rho = acf / acf[0]
-    pairs = rho[: n - n % 2].reshape(-1, 2).sum(axis=1)  # Gamma_k = rho(2k) + rho(2k+1), Gamma_0 includes rho(0)
-    stop = np.flatnonzero(pairs <= 0)
-    k = stop[0] if len(stop) else len(pairs)
-    return float(max(0.5, pairs[:k].sum() - 0.5))
-
-
 def choose_block(acc: Accumulator, grid: BinGrid, dim: int, opts: BinOptions) -> tuple[int, dict, list]:
     """Sub-blocks per block (m) by the blocking plateau criterion; returns m, a report, warnings.
     Shared by bin and vdf (vdf's moments use the same blocks)."""
@@ -530,30 +474,25 @@ def choose_block(acc: Accumulator, grid: BinGrid, dim: int, opts: BinOptions) ->
         n_blocks = max(1, F // base)
         warn = [] if n_blocks >= MIN_BLOCKS else [f"--block {base}: only {n_blocks} blocks; error bars are unreliable"]
         return 1, {"method": f"given: --block {base}", "levels": []}, warn
-    levels, se = [], {}
-    m = 1
-    while F // (m * base) >= MIN_BLOCKS or m == 1:
-        s = leave_one_out(group(acc.sums, m, F, base))
-        f = _fields(s, grid, dim, opts)
+    levels = stats.blocking_levels(F, base, MIN_BLOCKS)
+    se = {}
+    for m in levels:
+        f = _fields(leave_one_out(merge_blocks(acc.sums, m, F, base)), grid, dim, opts)
         se[m] = {k: jackknife_se(f[k]) for k in BLOCK_FIELDS}
-        levels.append(m)
-        m *= 2
-        if F // (m * base) < MIN_BLOCKS:
-            break
     report = {"levels_frames": [m * base for m in levels], "choice_by_field": {}}
     choice, warnings, met = 1, [], True
     for name in BLOCK_FIELDS:
         with np.errstate(invalid="ignore", divide="ignore"):
             ratio = [float(np.nanmedian((se[m][name] / se[1][name]) ** 2)) if np.any(se[1][name] > 0) else 1.0
                      for m in levels]
-        ok = [m for m, r in zip(levels, ratio) if m**3 > 2 * m0 * (r if np.isfinite(r) else 1.0) ** 2]
-        pick = ok[0] if ok else levels[-1]
-        met &= bool(ok)
+        plateau = stats.blocking_plateau(levels, ratio, m0)
+        pick = plateau or levels[-1]
+        met &= plateau is not None
         report["choice_by_field"][name] = pick * base
         choice = max(choice, pick)
     # The mean flow (Q, the wall slip) decorrelates far slower than a bin's own noise, which the median
     # over bins hides: blocks must also be >= MEAN_FLOW_BLOCKS_PER_TAU integrated times of it.
-    tau = integrated_time(_mean_flow(acc.sums))
+    tau = stats.integrated_time(_mean_flow(acc.sums))
     need = next((m for m in levels if m >= MEAN_FLOW_BLOCKS_PER_TAU * tau), None)
     report["mean_flow_tau_int_frames"] = float(f"{tau * base:.4g}")
     report["choice_by_field"]["mean flow"] = (need or levels[-1]) * base
@@ -579,6 +518,8 @@ def compute(run_dir, opts: BinOptions = BinOptions()) -> BinResult:
     run = run_dir if isinstance(run_dir, RunInfo) else open_run(run_dir)
     try:
         grid = make_grid(run.edges, run.walls, opts.bins)
+        if opts.bins is not None:
+            check_resolution(grid, run.n)
     except ValueError as exc:
         raise ConfigError(str(exc)) from None
     if opts.smooth > min(grid.shape):
@@ -599,7 +540,7 @@ def compute(run_dir, opts: BinOptions = BinOptions()) -> BinResult:
 
     m, block_report, block_warn = choose_block(acc, grid, run.dim, opts)
     warnings += block_warn
-    s = leave_one_out(group(acc.sums, m, acc.n_frames, acc.base))
+    s = leave_one_out(merge_blocks(acc.sums, m, acc.n_frames, acc.base))
     raw = _fields(s, grid, run.dim, opts)
     coords = grid.coords()
     prof, pcoords, pshape = _profile(raw, coords, grid, opts.smooth)
@@ -633,16 +574,6 @@ def units(dim: int) -> dict:
     return u
 
 
-def _fmt(x) -> str:
-    return "nan" if not np.isfinite(x) else f"{x:.10g}"
-
-
-def _atomic_write(path: Path, text: str) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
-
-
 def options_line(opts: BinOptions, grid: BinGrid, window: dict) -> str:
     bins = "x".join(map(str, grid.shape)) + (" (" + ",".join(grid.names) + ")" if grid.axes else " (whole box)")
     return (f"t = {window['t_from']:.6g} .. {window['t_to']:.6g} ({window['frames']} frames), bins {bins}, "
@@ -654,63 +585,51 @@ OUTPUTS = ("fields.csv", "energy.csv", "summary.toml")
 
 def previous_bin(run_dir: Path) -> str | None:
     """One line describing the outputs of an earlier `bin` in run_dir, or None if there are none."""
-    from ..config import tomllib
-
     present = [name for name in OUTPUTS if (Path(run_dir) / name).exists()]
     if not present:
         return None
-    try:
-        old = tomllib.loads((Path(run_dir) / "summary.toml").read_text())
-        return f"{', '.join(present)} (from `{old['granpois_bin']['command']}`, written {old['granpois_bin']['written']})"
-    except (OSError, KeyError, tomllib.TOMLDecodeError):
-        return ", ".join(present)
+    return output.describe(present, output.previous(Path(run_dir) / "summary.toml", "granpois_bin"))
 
 
-def write(result: BinResult, command: str) -> list:
-    """Write fields.csv, energy.csv and summary.toml into the run directory (replacing an earlier
-    bin's, all three together, so they always come from one invocation); returns the paths."""
-    from .. import __version__
-
-    r, dim = result, result.run.dim
+def _fields_csv(r: BinResult) -> str:
+    dim = r.run.dim
     u = units(dim)
-    head = f"# granpois bin of {r.run.dir}: {options_line(r.options, r.grid, r.window)}; see summary.toml\n"
     names = list(r.coords)
-    cols = list(names)
     stress = "Pxy" in r.fields
+    cols = list(names)
     for name in field_names(dim, stress):
         cols += [name, name + "_err"]
     cols.append("empty_frac")
-    unit_line = "# units: " + ", ".join(
-        f"{c} [{u[c[:-4]]}]" if c.endswith("_err") else f"{c} [{u[c]}]" for c in cols) + \
-        "; <name>_err = standard error (block jackknife)\n"
+    comments = [f"granpois bin of {r.run.dir}: {options_line(r.options, r.grid, r.window)}; see summary.toml",
+                "units: " + ", ".join(f"{c} [{u[c[:-4]]}]" if c.endswith("_err") else f"{c} [{u[c]}]" for c in cols)
+                + "; <name>_err = standard error (block jackknife)"]
     rows = []
     for i in range(len(r.coords[names[0]])):
         vals = [r.coords[c][i] for c in names]
         for name in field_names(dim, stress):
             vals += [r.fields[name][i], r.errors[name][i]]
         vals.append(r.fields["empty_frac"][i])
-        rows.append(",".join(_fmt(v) for v in vals))
-    paths = []
-    path = r.run.dir / "fields.csv"
-    _atomic_write(path, head + unit_line + ",".join(cols) + "\n" + "\n".join(rows) + "\n")
-    paths.append(path)
+        rows.append(vals)
+    return output.csv_text(comments, cols, rows)
 
-    path = r.run.dir / "energy.csv"
-    if r.energy is not None:
-        t, E, inw = r.energy
-        text = ("# granpois bin: E(t) = sum_i |v_i|^2 / (dim N) per particle (thesis eqs. 2.28, 2.34), "
-                "from /observables/kinetic_energy, every frame\n"
-                f"# units: t [{u['t']}], E [{u['E']}], in_window [{u['in_window']}]\n"
-                "t,E,in_window\n" + "\n".join(f"{_fmt(a)},{_fmt(b)},{int(c)}" for a, b, c in zip(t, E, inw)) + "\n")
-    else:
-        text = "# granpois bin: run.h5 has no kinetic_energy observable\nt,E,in_window\n"
-    _atomic_write(path, text)
-    paths.append(path)
 
-    path = r.run.dir / "summary.toml"
-    _atomic_write(path, summary_toml(r, command, __version__))
-    paths.append(path)
-    return paths
+def _energy_csv(r: BinResult) -> str:
+    u = units(r.run.dim)
+    if r.energy is None:
+        return output.csv_text(["granpois bin: run.h5 has no kinetic_energy observable"], ["t", "E", "in_window"], ())
+    t, E, inw = r.energy
+    comments = ["granpois bin: E(t) = sum_i |v_i|^2 / (dim N) per particle (thesis eqs. 2.28, 2.34), from "
+                "/observables/kinetic_energy, every frame",
+                f"units: t [{u['t']}], E [{u['E']}], in_window [{u['in_window']}]"]
+    return output.csv_text(comments, ["t", "E", "in_window"], ([a, b, int(c)] for a, b, c in zip(t, E, inw)))
+
+
+def write(result: BinResult, command: str) -> list:
+    """Write fields.csv, energy.csv and summary.toml into the run directory (replacing an earlier
+    bin's, all three together, so they always come from one invocation); returns the paths."""
+    texts = {"fields.csv": _fields_csv(result), "energy.csv": _energy_csv(result),
+             "summary.toml": summary_toml(result, command)}
+    return output.write_all(result.run.dir, texts)
 
 
 def _nest(flat: dict, errs: dict) -> dict:
@@ -737,23 +656,14 @@ def resolved_command(r: BinResult) -> str:
     return " ".join(parts)
 
 
-def summary_toml(r: BinResult, command: str, version: str) -> str:
-    import datetime
-
-    import tomli_w
-
+def summary_toml(r: BinResult, command: str) -> str:
     whole = dict(r.whole)
     walls = {k: v for k, v in whole.items() if "." in k}
     scalars = {k: v for k, v in whole.items() if "." not in k}
     kn = {k: scalars.pop(k) for k in list(scalars) if k.startswith(("lambda", "Kn", "free_time", "mean_peculiar"))}
     centre = {k: scalars.pop(k) for k in ("nu_0", "U_0", "T_0")}
     doc = {
-        "granpois_bin": {
-            "command": command, "resolved_command": resolved_command(r), "granpois_version": version, "run_dir": str(r.run.dir),
-            "config_hash": str(r.run.parameters.get("config_hash", "")),
-            "written": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
-            "outputs": list(OUTPUTS),
-        },
+        "granpois_bin": output.provenance(command, r.run, OUTPUTS, resolved_command(r)),
         "options": {"bins": list(r.grid.shape), "binned_axes": list(r.grid.names) if r.grid.axes else [],
                     "fluct": r.options.fluct, "average": r.options.average, "smooth": r.options.smooth,
                     "wall_fit": r.options.wall_fit,
@@ -785,15 +695,4 @@ def summary_toml(r: BinResult, command: str, version: str) -> str:
         if key in r.labels:
             value["peak"] = r.labels[key]
         doc["walls"][key] = value
-    return tomli_w.dumps(_clean(doc))
-
-
-def _clean(x):
-    """numpy scalars -> Python; None dropped (TOML has no null)."""
-    if isinstance(x, dict):
-        return {k: _clean(v) for k, v in x.items() if v is not None}
-    if isinstance(x, (list, tuple)):
-        return [_clean(v) for v in x]
-    if isinstance(x, np.generic):
-        return x.item()
-    return x
+    return output.toml_text(doc)

@@ -25,7 +25,6 @@ Shapes: positions (k, N, dim); a plane's densities (k, S, N1, N2) for its S slic
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 import os
 import re
@@ -35,8 +34,11 @@ from typing import Callable
 import numpy as np
 
 from ..errors import ConfigError, RunDirError
+from ..io import files
+from . import output
+from .binning import AXIS_NAMES
+from .binning import default_count as eq222_count  # noqa: F401  (the plots import it from here)
 
-AXIS_NAMES = ("x", "y", "z")
 PLANE_AXES = {"xy": (0, 1), "xz": (0, 2), "yz": (1, 2)}
 PLANE_NORMAL = {"xy": 2, "xz": 1, "yz": 0}
 KEY_MODES = ((0, 1), (0, 2), (1, 0), (1, 1), (2, 0))
@@ -56,16 +58,6 @@ HEURISTIC = ("the pattern label is a heuristic reading of the dominant Fourier m
 
 
 # --- grids and slices ---------------------------------------------------------------------------
-
-def eq222_count(length: float, odd: bool = False) -> int:
-    """Divisions of `length` (in d) of width closest to 1.5 d within d <= w <= 2 d (eq. 2.22); `odd`: an odd count."""
-    guess = max(1, round(length / 1.5))
-    fits = [n for n in range(max(1, guess - 3), guess + 4)
-            if 1.0 - 1e-9 <= length / n <= 2.0 + 1e-9 and (not odd or n % 2 == 1)]
-    if not fits:  # too short for the rule: the count nearest to it
-        return guess + 1 if odd and guess % 2 == 0 else guess
-    return min(fits, key=lambda n: (abs(length / n - 1.5), n))
-
 
 def default_bins(n: int) -> tuple:
     """0-based slab indices of the centre slab and two slabs equidistant from it (thesis: 7, 15, 22 of 30)."""
@@ -509,37 +501,40 @@ def _frame_window(run, options: Options) -> tuple:
 
 
 class _Writer:
-    """The CSV outputs, written to temporary files and moved into place when the analysis is complete."""
+    """The CSV outputs, streamed to temporary files and moved into place when the analysis is complete."""
 
     def __init__(self, run_dir: Path, layout: Layout, options: Options):
         self.paths = {name: run_dir / f"spectrum_{name}.csv" for name in ("modes", "keymodes", "labels")}
-        self._files = {name: open(f"{p}.tmp", "w", newline="") for name, p in self.paths.items()}
-        self.csv = {name: csv.writer(f, lineterminator="\n") for name, f in self._files.items()}
         units = "d^-4 (2D: density in d^-2)" if layout.dim == 2 else "d^-6 (3D: density in d^-3)"
-        common = [f"# power: {NORMALISATION}; units {units}",
-                  "# k1, k2: integer wave numbers along the slice's two axes (xy: k_x, k_y; xz: k_x, k_z; "
+        common = [f"power: {NORMALISATION}; units {units}",
+                  "k1, k2: integer wave numbers along the slice's two axes (xy: k_x, k_y; xz: k_x, k_z; "
                   "yz: k_y, k_z); slices in spectrum_summary.toml"]
-        noise = (f"# snr: power / shot-noise power of the same particles placed uniformly at random; primary = 1 if "
+        noise = (f"snr: power / shot-noise power of the same particles placed uniformly at random; primary = 1 if "
                  f"snr >= {options.min_snr:g} and power >= {options.peak_fraction:g} x the rank-1 power")
-        self._header("modes", ["# granpois spectrum: leading Fourier modes of the number density, per slice and frame",
-                               *common, noise],
-                     ["time", "slice", "rank", "k1", "k2", "power", "relative_power", "snr", "primary"])
-        self._header("keymodes", ["# granpois spectrum: folded power in the key modes per slice and frame "
-                                  "(nan: the grid has no such mode)", *common,
-                                  "# n_particles: centres in the slice; mean_density in d^-2 (2D) or d^-3 (3D); "
-                                  "shot_noise: expected power per FFT cell of randomly placed particles"],
-                     ["time", "slice", "n_particles", "mean_density", "shot_noise"]
-                     + [f"P_{a}_{b}" for a, b in KEY_MODES])
-        self._header("labels", [f"# granpois spectrum: pattern label per frame. Note: {HEURISTIC}",
-                                "# slice: the slice whose modes decided; deciding_modes: (k1,k2) the matching rule "
-                                "used; dominant_modes: all dominant modes of the reference slice, strongest first",
-                                "# lead_snr: significance (snr) of the strongest dominant mode; if none, the largest "
-                                "snr of any mode"],
-                     ["time", "label", "slice", "deciding_modes", "dominant_modes", "lead_snr"])
-
-    def _header(self, name: str, comments: list, columns: list) -> None:
-        self._files[name].write("\n".join(comments) + "\n")
-        self.csv[name].writerow(columns)
+        heads = {
+            "modes": (["granpois spectrum: leading Fourier modes of the number density, per slice and frame",
+                       *common, noise],
+                      ["time", "slice", "rank", "k1", "k2", "power", "relative_power", "snr", "primary"]),
+            "keymodes": (["granpois spectrum: folded power in the key modes per slice and frame "
+                          "(nan: the grid has no such mode)", *common,
+                          "n_particles: centres in the slice; mean_density in d^-2 (2D) or d^-3 (3D); "
+                          "shot_noise: expected power per FFT cell of randomly placed particles"],
+                         ["time", "slice", "n_particles", "mean_density", "shot_noise"]
+                         + [f"P_{a}_{b}" for a, b in KEY_MODES]),
+            "labels": ([f"granpois spectrum: pattern label per frame. Note: {HEURISTIC}",
+                        "slice: the slice whose modes decided; deciding_modes: (k1,k2) the matching rule "
+                        "used; dominant_modes: all dominant modes of the reference slice, strongest first",
+                        "lead_snr: significance (snr) of the strongest dominant mode; if none, the largest "
+                        "snr of any mode"],
+                       ["time", "label", "slice", "deciding_modes", "dominant_modes", "lead_snr"]),
+        }
+        self.tables = {}
+        try:
+            for name, (comments, columns) in heads.items():
+                self.tables[name] = output.StreamedTable(self.paths[name], comments, columns)
+        except BaseException:
+            self.abort()
+            raise
 
     def chunk(self, layout: Layout, times: np.ndarray, results: dict, labels: list, options: Options) -> None:
         for plane in layout.planes:
@@ -551,37 +546,42 @@ class _Writer:
             for f, t in enumerate(times):
                 for i, s in enumerate(slices):
                     for r in range(lm["k1"].shape[-1]):
-                        self.csv["modes"].writerow([f"{t:.12g}", s.name, r + 1, lm["k1"][f, i, r], lm["k2"][f, i, r],
+                        self.tables["modes"].write([f"{t:.12g}", s.name, r + 1, lm["k1"][f, i, r], lm["k2"][f, i, r],
                                                     f"{lm['power'][f, i, r]:.6e}", f"{lm['relative'][f, i, r]:.4f}",
                                                     f"{lm['snr'][f, i, r]:.4g}", int(lm["primary"][f, i, r])])
                     key = [f"{res.folded[f, i, a, b]:.6e}" if a < m1 and b < m2 else "nan" for a, b in KEY_MODES]
-                    self.csv["keymodes"].writerow([f"{t:.12g}", s.name, int(res.n_particles[f, i]),
+                    self.tables["keymodes"].write([f"{t:.12g}", s.name, int(res.n_particles[f, i]),
                                                    f"{res.n_particles[f, i] / (volume * n_cells):.6g}",
                                                    f"{res.noise[f, i]:.6e}", *key])
         for t, (label, read, deciding, modes, lead_snr) in zip(times, labels):
-            self.csv["labels"].writerow([f"{t:.12g}", label, read, format_modes(deciding), format_modes(modes),
+            self.tables["labels"].write([f"{t:.12g}", label, read, format_modes(deciding), format_modes(modes),
                                          f"{lead_snr:.4g}"])
 
     def commit(self) -> None:
-        for f in self._files.values():
-            f.close()
-        for p in self.paths.values():
-            os.replace(f"{p}.tmp", p)
+        for table in self.tables.values():
+            table.commit()
 
     def abort(self) -> None:
-        for f in self._files.values():
-            f.close()
-        for p in self.paths.values():
-            Path(f"{p}.tmp").unlink(missing_ok=True)
+        for table in self.tables.values():
+            table.abort()
 
 
 def _write_h5(path: Path, layout: Layout, snapshots: list, command: str) -> None:
-    """spectrum.h5: per --at frame and slice the density, counts, full and folded spectra."""
+    """spectrum.h5: per --at frame and slice the density, counts, full and folded spectra (written to a
+    temporary file beside it and moved into place)."""
+    tmp = files.temporary_name(path)
+    try:
+        _write_h5_file(tmp, layout, snapshots, command)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def _write_h5_file(tmp: Path, layout: Layout, snapshots: list, command: str) -> None:
     import h5py
 
     from .. import __version__
 
-    tmp = Path(f"{path}.tmp")
     with h5py.File(tmp, "w", locking=False) as f:
         f.attrs.update({"schema": "granpois-spectrum", "schema_version": 1, "granpois_version": __version__,
                         "command": command, "deposition": DEPOSITION, "normalisation": NORMALISATION,
@@ -611,12 +611,9 @@ def _write_h5(path: Path, layout: Layout, snapshots: list, command: str) -> None
                 h["power"] = np.fft.fftshift(fields["power"])
                 h["power_folded"] = fields["folded"]
                 h["snr_folded"] = fields["snr"]
-    os.replace(tmp, path)
 
 
 def _summary(layout: Layout, run, options: Options, command: str, window: tuple, counts: dict, outputs: dict) -> dict:
-    from .. import __version__
-
     i0, i1 = window
     grids = {}
     for plane in layout.planes:
@@ -641,7 +638,7 @@ def _summary(layout: Layout, run, options: Options, command: str, window: tuple,
     if options.t_to is not None:
         opts["to"] = options.t_to
     return {
-        "spectrum": {"command": command, "granpois_version": __version__, "run_dir": str(run.dir),
+        "spectrum": {**output.provenance(command, run, [*outputs.values(), "spectrum_summary.toml"]),
                      "geometry": run.geometry, "dim": run.dim, "n_particles": run.n, "box": list(layout.edges),
                      "frames": i1 - i0, "first_time": float(run.times[i0]), "last_time": float(run.times[i1 - 1]),
                      "deposition": DEPOSITION, "normalisation": NORMALISATION,
@@ -666,7 +663,6 @@ def run_spectrum(run_dir, options: Options = Options(), command: str = "granpois
     it; raises RunDirError for an unusable run directory, ConfigError for bad options.
     """
     import h5py
-    import tomli_w
 
     from .frames import open_run
 
@@ -700,8 +696,8 @@ def run_spectrum(run_dir, options: Options = Options(), command: str = "granpois
     except BaseException:
         writer.abort()
         raise
-    summary = _summary(layout, run, options, command, (i0, i1), counts, outputs)
-    (run.dir / "spectrum_summary.toml").write_text(tomli_w.dumps(summary))
+    summary = output.clean(_summary(layout, run, options, command, (i0, i1), counts, outputs))
+    output.write_all(run.dir, {"spectrum_summary.toml": output.toml_text(summary)})
     return summary
 
 
