@@ -454,6 +454,37 @@ def test_integrated_time_of_known_series():
     assert stats.integrated_time(x) == pytest.approx(9.5, rel=0.2)
 
 
+def test_weighted_fits_and_the_jackknife_of_stats():
+    """stats.polyfit: a weight set per row gives numpy.polyfit's coefficients and unscaled covariance
+    (to 1e-10), a row holding a nan gives nan and leaves the others alone, and sigma = inf drops a
+    point; slope_at is the derivative of the fit. The jackknife of a mean of independent blocks is the
+    standard error of the mean (SE^2 = var / M, exactly for the mean)."""
+    rng = np.random.default_rng(21)
+    x = np.linspace(0.0, 2.0, 7)
+    y = rng.normal(size=(4, 7)) + 3.0 * x - x**2
+    sigma = rng.uniform(0.5, 2.0, size=(4, 7))
+    coef, cov = stats.polyfit(x, y, 2, sigma=sigma, cov=True)
+    for r in range(4):
+        c, v = np.polyfit(x, y[r], 2, w=1.0 / sigma[r], cov="unscaled")
+        np.testing.assert_allclose(coef[r], c, rtol=1e-10)
+        np.testing.assert_allclose(cov[r], v, rtol=1e-10)
+    holed = y.copy()
+    holed[1, 3] = np.nan
+    shared = stats.polyfit(x, holed, 1)
+    assert np.isnan(shared[1]).all() and np.allclose(shared[0], np.polyfit(x, y[0], 1), rtol=1e-12)
+    dropped = sigma.copy()
+    dropped[:, 0] = np.inf
+    np.testing.assert_allclose(stats.polyfit(x, y, 2, sigma=dropped)[2],
+                               np.polyfit(x[1:], y[2, 1:], 2, w=1.0 / sigma[2, 1:]), rtol=1e-10)
+    line = 2.0 - 0.5 * x + 0.25 * x**2
+    assert stats.slope_at(x, line[None], 2, 1.0)[0] == pytest.approx(-0.5 + 0.5 * 1.0, rel=1e-12)
+    blocks = rng.normal(size=(40, 3))
+    sums = stats.delete_one(blocks)
+    means = np.concatenate([sums[:1] / 40, sums[1:] / 39])
+    np.testing.assert_allclose(stats.jackknife_se(means), blocks.std(axis=0, ddof=1) / math.sqrt(40), rtol=1e-12)
+    assert stats.blocking_levels(100, 1, 8) == [1, 2, 4, 8] and stats.blocking_plateau([1, 2, 4], [1.0, 1.0, 1.0], 10) == 4
+
+
 # --- transient ---------------------------------------------------------------------------------
 def test_transient_detection():
     rng = np.random.default_rng(7)

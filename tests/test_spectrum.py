@@ -391,6 +391,11 @@ def test_cli_end_to_end_on_a_short_2d_run(tmp_path):
     summary = tomllib.loads((run_dir / "spectrum_summary.toml").read_text())
     assert summary["spectrum"]["command"] == f"granpois spectrum {run_dir} --from 1 --at 3 --top 3"
     assert summary["spectrum"]["granpois_version"] == __version__ and summary["spectrum"]["frames"] == 4
+    assert summary["spectrum"]["config_hash"] == config.hash() and summary["spectrum"]["written"]  # provenance
+    assert sorted(summary["spectrum"]["outputs"]) == sorted(["spectrum_modes.csv", "spectrum_keymodes.csv",
+                                                             "spectrum_labels.csv", "spectrum.h5",
+                                                             "spectrum_summary.toml"])
+    assert not list(run_dir.glob(".*.tmp"))  # every file moved into place, no temporary left
     assert summary["grid"]["xy"]["cells"] == [21, 10]  # cells of 1.52 d and 1.5 d (eq. 2.22)
     assert [r["label"] for r in summary["rules"]] == list(sp.LABELS)
     assert sum(summary["label_counts"].values()) == 4
