@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from granpois.analysis import kinetic, profiles
+from granpois.analysis import kinetic, profiles, stats
 from granpois.analysis.binning import default_count, make_grid, per_frame_sums
 from granpois.analysis.frames import chunk_frames_for, open_run
 from granpois.cli import main
@@ -447,11 +447,42 @@ def test_integrated_time_of_known_series():
     """White noise: 1/2. AR(1) with rho: (1 + rho) / (2 (1 - rho)), 9.5 at rho = 0.9; within 20 %
     (the estimate's own noise at 2e4 samples is ~10 %)."""
     rng = np.random.default_rng(5)
-    assert profiles.integrated_time(rng.normal(size=20000)) < 0.6
+    assert stats.integrated_time(rng.normal(size=20000)) < 0.6
     x = np.zeros(20000)
     for t in range(1, len(x)):
         x[t] = 0.9 * x[t - 1] + rng.normal()
-    assert profiles.integrated_time(x) == pytest.approx(9.5, rel=0.2)
+    assert stats.integrated_time(x) == pytest.approx(9.5, rel=0.2)
+
+
+def test_weighted_fits_and_the_jackknife_of_stats():
+    """stats.polyfit: a weight set per row gives numpy.polyfit's coefficients and unscaled covariance
+    (to 1e-10), a row holding a nan gives nan and leaves the others alone, and sigma = inf drops a
+    point; slope_at is the derivative of the fit. The jackknife of a mean of independent blocks is the
+    standard error of the mean (SE^2 = var / M, exactly for the mean)."""
+    rng = np.random.default_rng(21)
+    x = np.linspace(0.0, 2.0, 7)
+    y = rng.normal(size=(4, 7)) + 3.0 * x - x**2
+    sigma = rng.uniform(0.5, 2.0, size=(4, 7))
+    coef, cov = stats.polyfit(x, y, 2, sigma=sigma, cov=True)
+    for r in range(4):
+        c, v = np.polyfit(x, y[r], 2, w=1.0 / sigma[r], cov="unscaled")
+        np.testing.assert_allclose(coef[r], c, rtol=1e-10)
+        np.testing.assert_allclose(cov[r], v, rtol=1e-10)
+    holed = y.copy()
+    holed[1, 3] = np.nan
+    shared = stats.polyfit(x, holed, 1)
+    assert np.isnan(shared[1]).all() and np.allclose(shared[0], np.polyfit(x, y[0], 1), rtol=1e-12)
+    dropped = sigma.copy()
+    dropped[:, 0] = np.inf
+    np.testing.assert_allclose(stats.polyfit(x, y, 2, sigma=dropped)[2],
+                               np.polyfit(x[1:], y[2, 1:], 2, w=1.0 / sigma[2, 1:]), rtol=1e-10)
+    line = 2.0 - 0.5 * x + 0.25 * x**2
+    assert stats.slope_at(x, line[None], 2, 1.0)[0] == pytest.approx(-0.5 + 0.5 * 1.0, rel=1e-12)
+    blocks = rng.normal(size=(40, 3))
+    sums = stats.delete_one(blocks)
+    means = np.concatenate([sums[:1] / 40, sums[1:] / 39])
+    np.testing.assert_allclose(stats.jackknife_se(means), blocks.std(axis=0, ddof=1) / math.sqrt(40), rtol=1e-12)
+    assert stats.blocking_levels(100, 1, 8) == [1, 2, 4, 8] and stats.blocking_plateau([1, 2, 4], [1.0, 1.0, 1.0], 10) == 4
 
 
 # --- transient ---------------------------------------------------------------------------------
@@ -494,6 +525,26 @@ def test_no_frames_and_bad_windows_are_clear_errors(tmp_path):
         assert needle in str(info.value)
     with pytest.raises(RunDirError, match="no run.h5"):
         profiles.compute(tmp_path)
+
+
+def test_bins_finer_than_the_data_are_refused(tmp_path):
+    """--bins narrower than d/4, or with fewer than one particle per bin and frame on average, is a
+    ConfigError (exit 2) naming --bins, the value and the limit, not a table of nan. W = 12, N = 24:
+    48 bins are 0.25 d wide (allowed), 49 are narrower; 24 bins hold 1 particle each on average
+    (allowed), 25 hold 0.96."""
+    yc, pos, vel = exact_frames(PROFILES["parabola"][0])
+    run_dir = write_run(tmp_path / "r", channel(), np.arange(4.0), pos, vel)
+    assert profiles.compute(run_dir, profiles.BinOptions(bins=(24,))).grid.counts == (24,)
+    for bins, needles in [(100000, ["--bins 100000", "0.00012 d wide along y", "d/4 = 0.25 d", "at most 48 bins"]),
+                          (49, ["--bins 49", "d/4 = 0.25 d"]),
+                          (25, ["--bins 25", "24 particles in 25 bins is 0.96 per bin per frame", "at least 1",
+                                "at most 24 bins"])]:
+        with pytest.raises(ConfigError) as info:
+            profiles.compute(run_dir, profiles.BinOptions(bins=(bins,)))
+        assert all(n in str(info.value) for n in needles), str(info.value)
+    result = CliRunner().invoke(main, ["bin", str(run_dir), "--bins", "100000"])
+    assert result.exit_code == 2 and "--bins 100000" in result.output and "d/4" in result.output, result.output
+    assert not (run_dir / "fields.csv").exists()
 
 
 # --- a real run --------------------------------------------------------------------------------
