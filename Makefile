@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test test-slow validate bench bench-scaling bench-thesis speed-error bench-report install clean clean-cache sweep sweep-mass-flow test-slurm
+.PHONY: demo test test-slow validate bench bench-scaling bench-thesis speed-error bench-lammps bench-report install clean clean-cache sweep sweep-mass-flow test-slurm
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -60,6 +60,20 @@ bench-thesis: $(STAMP)
 ## N, bin width); into bench/results/speed_error.json, docs/speed_error.png, docs/PERFORMANCE.md (about 10 minutes)
 speed-error: $(STAMP)
 	$(BIN)/python -m bench.speed_error
+
+## bench-lammps: granpois beside LAMMPS granular (soft-sphere DEM, PyPI wheel) on the same scenes: CPU to a 1 %
+## error and DEM's bias at three stiffnesses; sets up its own .venv-lammps (wheels lammps, mpich); into
+## bench/results/lammps.*, docs/lammps_speed_error.png and docs/lammps.md (about 10 minutes)
+LMP_VENV := .venv-lammps
+LMP_STAMP := $(LMP_VENV)/.installed
+$(LMP_STAMP): pyproject.toml
+	$(PYTHON) -m venv $(LMP_VENV)
+	$(LMP_VENV)/bin/pip install --quiet --upgrade pip
+	$(LMP_VENV)/bin/pip install --quiet -e '.[test,plot]' lammps==2025.7.22.4.0 mpich==5.0.2
+	touch $(LMP_STAMP)
+
+bench-lammps: $(LMP_STAMP)
+	$(LMP_VENV)/bin/python -m bench.lammps
 
 ## bench-report: regenerate docs/PERFORMANCE.md from bench/results/ (seconds; measures nothing)
 bench-report: $(STAMP)

@@ -1,0 +1,204 @@
+"""docs/lammps.md from the suite's results (a pure function of the JSON, plus writing it)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from ..report import duration, num
+from .contact import BETA_ZERO_RESIDUAL, E_W_MAX, STEPS_PER_CONTACT
+from .scenes import HCS, KEY, WALL_SCENES
+
+DOC = Path("docs/lammps.md")
+
+
+def pm(k: dict, spec: str = ".4g") -> str:
+    return f"{num(k['value'], spec)} ± {num(k['se'], '.2g')}"
+
+
+def vs(v: dict) -> str:
+    return f"{v['rel'] * 100:+.2f} % ({v['z']:+.1f} σ)"
+
+
+def ratio(a: float, b: float) -> str:
+    return num(a / b, ".3g") + "x" if b and math.isfinite(a) and math.isfinite(b) else "n/a"
+
+
+def hcs_table(h: dict) -> list[str]:
+    g = h["granpois"]
+    lines = ["| code | t_c / t_free | k_n | dt | CPU s per replica | ζ* | ζ* vs granpois | kurtosis | kurtosis vs granpois "
+             "| CPU s to 1 % on ζ* |",
+             "|---|---|---|---|---|---|---|---|---|---|",
+             f"| granpois (EDMD) | 0 | ∞ | events | {num(g['cpu_per_replica'])} | {pm(g['zeta'])} | | {pm(g['kurtosis'])} | "
+             f"| {num(g['zeta']['cpu_1pct'])} |"]
+    for e in h["lammps"]:
+        lines.append(f"| LAMMPS serial | {e['stiffness']:g} | {num(e['kn'], '.3g')} | {num(e['dt'], '.2g')} | "
+                     f"{num(e['cpu_per_replica'])} | {pm(e['zeta'])} | {vs(e['vs_granpois']['zeta'])} | {pm(e['kurtosis'])} | "
+                     f"{vs(e['vs_granpois']['kurtosis'])} | {num(e['zeta']['cpu_1pct'])} |")
+    return lines
+
+
+def wall_table(s: dict) -> list[str]:
+    g = s["granpois"]
+    head = "| code | t_c / t_free | k_n | dt | CPU ms per unit time | " + " | ".join(
+        f"{k} | vs granpois | CPU s to 1 %" for k in KEY) + " | χ²/bin U, T, ν |"
+    lines = [head, "|" + "---|" * (5 + 3 * len(KEY) + 1)]
+    row = f"| granpois (EDMD) | 0 | ∞ | events | {num(g['cpu_per_time'] * 1e3)} | " + " | ".join(
+        f"{pm(g['key'][k])} | | {num(g['key'][k]['cpu_1pct'])}" for k in KEY) + " | |"
+    lines.append(row)
+    for e in s["lammps"]:
+        chi = e["profiles_vs_granpois"]
+        lines.append(f"| LAMMPS serial | {e['stiffness']:g} | {num(e['kn'], '.3g')} | {num(e['dt'], '.2g')} | "
+                     f"{num(e['cpu_per_time'] * 1e3)} | " + " | ".join(
+                         f"{pm(e['key'][k])} | {vs(e['vs_granpois'][k])} | {num(e['key'][k]['cpu_1pct'])}" for k in KEY)
+                     + f" | {num(chi['Ux']['chi2_per_bin'], '.2g')}, {num(chi['T']['chi2_per_bin'], '.2g')}, "
+                       f"{num(chi['nu']['chi2_per_bin'], '.2g')} |")
+    return lines
+
+
+def cost_ratios(data: dict) -> list[str]:
+    """The CPU to 1 % of LAMMPS over granpois', per quantity and stiffness."""
+    out = []
+    h = data["hcs"]
+    out.append("- HCS, ζ*: " + ", ".join(
+        f"{ratio(e['zeta']['cpu_1pct'], h['granpois']['zeta']['cpu_1pct'])} at t_c/t_free = {e['stiffness']:g}"
+        for e in h["lammps"]))
+    for name, s in data["wall_scenes"].items():
+        for k, label in KEY.items():
+            out.append(f"- {name}, {label}: " + ", ".join(
+                f"{ratio(e['key'][k]['cpu_1pct'], s['granpois']['key'][k]['cpu_1pct'])} at {e['stiffness']:g}"
+                for e in s["lammps"]))
+    return out
+
+
+def restitution_lines(data: dict) -> list[str]:
+    lines = ["| e_n | relative speed | dim | e measured, formula's γ_n | e measured, calibrated γ_n | γ_n scale |",
+             "|---|---|---|---|---|---|"]
+    for r in data["pair_check"]:
+        lines.append(f"| {r['e_n']} | {r['speed']:g} | {r['dim']} | {r['formula_mean']:.5f} ± {r['formula_spread']:.1g} | "
+                     f"{r['calibrated_mean']:.5f} ± {r['calibrated_spread']:.1g} | {r['gamma_scale']:.4f} |")
+    return lines
+
+
+def wall_lines(data: dict) -> list[str]:
+    lines = []
+    for name, s in data["wall_scenes"].items():
+        w = s["walls"]
+        lines.append(f"- {name}: granpois e_w = {w['target']['e_w']:g}, beta_w = {w['target']['beta_w']:g}; LAMMPS, "
+                     f"{len(w['rows'])} single impacts (angles {', '.join(f'{a:g}' for a in sorted({r['angle_deg'] for r in w['rows']}))}° "
+                     f"from the normal, every stiffness): e_w {w['e_w_range'][0]:.5f} .. {w['e_w_range'][1]:.5f}, "
+                     f"beta_w {w['beta_w_range'][0]:.4f} .. {w['beta_w_range'][1]:.4f}.")
+    return lines
+
+
+def omp_lines(data: dict) -> list[str]:
+    if "omp" not in data:
+        return ["The wheel has no OPENMP package: not measured."]
+    o = data["omp"]
+    r1, r2 = o["rows"]
+    return [f"{o['scene']}, N = {o['N']}, t_c = {o['t_c']:.3g}, {r1['steps']} steps each, serial and `-sf omp -pk omp 2` "
+            "alternated twice (the faster of each kept):", "",
+            "| threads | µs CPU per step | µs wall per step |", "|---|---|---|",
+            f"| 1 | {r1['us_cpu_per_step']:.1f} | {r1['us_wall_per_step']:.1f} |",
+            f"| 2 (OPENMP) | {r2['us_cpu_per_step']:.1f} | {r2['us_wall_per_step']:.1f} |", "",
+            f"Load average at the start and end of the suite: {data['machine']['loadavg_at_start']} and "
+            f"{data.get('loadavg_at_end')} (2 cores)."]
+
+
+def render(data: dict) -> str:
+    m, lv = data["machine"], data["lammps"]
+    h = data["hcs"]
+    lines = ["# Speed against error beside LAMMPS granular", "",
+             "A researcher who wants granular Poiseuille flow without granpois would most likely use LAMMPS and its "
+             "GRANULAR package: soft spheres that overlap for a contact time t_c, integrated with a fixed time step "
+             "(time-driven discrete elements, DEM). This section measures, on the same scenes in both codes (same N, "
+             "box, ν, e_n, e_w, β_w, g and initial state), how much CPU each needs to bring the quantities the thesis "
+             "reports to a 1 % standard error, and how far DEM's soft contacts move those quantities (its systematic "
+             "error) as its stiffness is raised.", "",
+             f"Measured {m['date']} on commit {m['commit']}, {m['cpu']} ({m['cores']} cores, shared; load average "
+             f"{m['loadavg_at_start']} at the start), Python {m['python']}, numba {m['numba']}, numpy {m['numpy']}; "
+             f"LAMMPS {lv['lammps']} (PyPI wheel `lammps` {lv['wheel']}, GRANULAR {'yes' if lv['granular'] else 'no'}, "
+             f"OPENMP {'yes' if lv['openmp'] else 'no'}), serial unless said. The suite took {duration(data['wall_s'])}. "
+             "Reproduce with `make bench-lammps` (it sets up its own `.venv-lammps` with the `lammps` and `mpich` "
+             "wheels; neither is a dependency of granpois). Numbers: `bench/results/lammps.json` and `.csv`.", "",
+             "## The DEM model and its check", "",
+             "Linear spring-dashpot normal force F_n = k_n δ − m_eff γ_n v_n (`pair_style gran/hooke`, m_eff = m/2 for "
+             "a pair), no tangential force between particles (smooth spheres, as in granpois), no rotation (`fix nve`, "
+             "not `nve/sphere`). The overlap is a damped oscillator, so the contact lasts t_c = π/ω_d with "
+             "ω_d² = k_n/m_eff − γ_n²/4, and the restitution is e_n = exp(−π γ_n / √(4 k_n/m_eff − γ_n²)) = "
+             "exp(−γ_n t_c/2) whatever the impact speed. For a chosen t_c: γ_n = 2 ln(1/e_n)/t_c, "
+             f"k_n = m_eff (π²/t_c² + γ_n²/4). Time step dt = t_c/{STEPS_PER_CONTACT}. The stiffness is set by t_c "
+             "over the scene's mean free time t_free; the three values "
+             + ", ".join(f"{s:g}" for s in data["stiffness"]) + " span a factor "
+             f"{(data['stiffness'][0] / data['stiffness'][-1]) ** 2:.0f} in k_n.", "",
+             "Head-on collisions in LAMMPS (t_c = 0.01, the contact starting at 8 points within a time step; ± is "
+             "their spread) give the restitution the formula promises to a few 1e-4; γ_n is then rescaled once so that "
+             "the measured mean is e_n (the scenes use the rescaled value, a change below 0.4 %):", ""]
+    lines += restitution_lines(data)
+    lines += ["", "Walls follow granpois' rule u_n' = −e_w u_n, u_t' = −β_w u_t. `fix wall/gran hooke` (no history, "
+              "no rotation) has the same normal law with m_eff = m and a tangential damping F_t = −m γ_t v_t capped at "
+              "x_μ F_n (x_μ = 1e4, the largest allowed: never reached), so u_t'/u_t = exp(−γ_t t_c), i.e. "
+              "β_w = −exp(−γ_t t_c): damping reaches β_w in [−1, 0). β_w = 0 (the bimodality channel) is approached as "
+              f"β_w = −{BETA_ZERO_RESIDUAL:g}; β_w > 0 (reversal, e.g. the perfectly rough plates of §5.1) would "
+              "need a tangential spring and is not matched. LAMMPS stores γ_t as a multiple of γ_n, so γ_n = 0 gives "
+              f"NaN forces: the elastic wall e_w = 1 runs as e_w = {E_W_MAX}. Measured:", ""]
+    lines += wall_lines(data)
+    lines += ["", "## Homogeneous cooling (3D periodic box)", "",
+              f"N = {h['N']}, ν = {HCS['nu']}, e_n = {HCS['e_n']}, T0 = {HCS['T0']}, g = 0, from granpois' lattice "
+              f"start (LAMMPS from the same positions and velocities), t = 0 .. {HCS['t_end']:g}, frames every "
+              f"{HCS['frame_dt']:g}; {h['granpois']['replicas']} replicas (seeds), each run in both codes. ζ* = "
+              f"−(dT/dt)/T^(3/2) is 2x the slope of T^(−1/2) against t over t = {HCS['fit_from']:g} .. {HCS['t_end']:g} "
+              "(constant under Haff's law); the kurtosis is ⟨u_a⁴⟩/⟨u_a²⟩² (3 for a Gaussian), averaged over the "
+              "same frames. Errors: the spread of the replicas over √replicas. Enskog with Haff's law and Gaussian "
+              f"velocities gives ζ* = (1 − e_n²) ω_E(T=1)/3 = {h['theory']['zeta']:.4f} (t_free = 1/ω_E = "
+              f"{h['t_free']:.3f}). CPU to 1 %: the CPU per replica times the replicas needed.", ""]
+    lines += hcs_table(h)
+    for name, s in data["wall_scenes"].items():
+        spec = s["spec"]
+        g = s["granpois"]
+        lines += ["", f"## {name}", "",
+                  f"`{spec['config']}` with " + ", ".join(f"{k} = {v:g}" for k, v in spec["set"].items()) +
+                  f": N = {s['N']}. granpois runs its transient to t = {spec['t_from']:g} and is measured over "
+                  f"{spec['measure_granpois']:g} time units; LAMMPS starts from granpois' frame at t = {spec['t_from']:g}, "
+                  f"relaxes for {spec['relax']:g} and is measured over {spec['measure_lammps']:g} "
+                  f"(t_free = {g['free_time']:.3f}, granpois' measured mean free time). Both codes' frames go through "
+                  "the same estimator, `granpois bin` (LAMMPS' frames are written as a granpois run directory): "
+                  "profiles and whole-channel quantities, with delete-one-block jackknife errors over blocks chosen "
+                  "by the blocking method (Lee et al. criterion, blocks also ≥ 20 correlation times of the mean flow). "
+                  "CPU to 1 %: (SE/1 %)² times the CPU of the measured run. χ²/bin: the mean over bins of the squared "
+                  "difference of the profile from granpois' in combined errors (≈ 1 when they agree).", ""]
+        lines += wall_table(s)
+        warn = sorted({w for e in [g] + s["lammps"] for w in e["warnings"]})
+        if warn:
+            lines += ["", "`granpois bin` warned: " + "; ".join(warn)]
+    lines += ["", "## LAMMPS with OPENMP on both cores", ""] + omp_lines(data)
+    lines += ["", "## The figure", "", "![relative standard error against CPU seconds](lammps_speed_error.png)", "",
+              "Relative standard error against CPU seconds (one core): granpois in black, LAMMPS one colour per "
+              "stiffness. Channel points are the rms jackknife errors of 1, 2, 4 and 8 disjoint windows of the "
+              "measured run; lines are a/√CPU through the whole run; the dashed line is 1 %.", "",
+              "## What the numbers say", "", "CPU to a 1 % standard error, LAMMPS over granpois:", ""]
+    lines += cost_ratios(data)
+    lines += ["", INTERPRETATION]
+    return "\n".join(lines) + "\n"
+
+
+INTERPRETATION = """\
+Two things add up against DEM in these scenes. Its cost per unit of simulated time grows as √k_n (the time step
+follows t_c), while an event-driven code pays per collision, whatever the stiffness; and its soft contacts move
+the answer: the table's "vs granpois" columns are the systematic error at each stiffness, in percent and in
+combined standard errors. The bias shrinks as the contacts get stiffer, so a DEM user must pick a stiffness whose
+bias is below the error they want, and pay its time step; the error bars above show at which stiffness the bias
+drops below 1 % for each quantity.
+
+Where DEM is competitive: not in these dilute and moderately dense flows (ν = 0.1, contacts far shorter than the
+time between collisions), which are the regime of the thesis. DEM's cost is per particle and time step, not per
+collision, so it gains on an event-driven code where collisions are so frequent that an EDMD spends most of its
+events on the same few neighbours: dense, long-lasting contacts (packings near jamming, slow plugs), where EDMD
+needs its TC model to avoid inelastic collapse and its event rate diverges. That regime was not measured here.
+"""
+
+
+def write(data: dict, path: Path = DOC) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(render(data))
+    return path
