@@ -138,12 +138,16 @@ class Lammps:
             raise RuntimeError(f"LAMMPS lost atoms: {self.lmp.get_natoms()} of {self.scene.n} left at t = {self.t:g}")
 
     def state(self) -> tuple[np.ndarray, np.ndarray]:
-        """(x, v), each (N, dim), in atom-id order; x unwrapped into the box."""
+        """(x, v), each (N, dim), in atom-id order; x wrapped into [0, edge) along the periodic axes
+        (LAMMPS wraps only when it rebuilds its neighbour lists)."""
         ids = np.asarray(self.lmp.numpy.extract_atom("id"))
         n = self.scene.n
         order = np.argsort(ids[:n])
         x = np.array(self.lmp.numpy.extract_atom("x"))[:n][order, : self.scene.dim]
         v = np.array(self.lmp.numpy.extract_atom("v"))[:n][order, : self.scene.dim]
+        for axis in range(self.scene.dim):
+            if not (axis == 1 and self.scene.walls_y):
+                x[:, axis] %= self.scene.edges[axis]
         return x, v
 
     def close(self) -> None:

@@ -12,7 +12,7 @@ FIGURE = Path("docs/lammps_speed_error.png")
 
 def _line(ax, cpu_points, rel_points, a, label, color, marker):
     ax.loglog(cpu_points, rel_points, marker, color=color, ms=4, label=label)
-    grid = np.geomspace(min(min(cpu_points), 1e-3), max(max(cpu_points), (a / 0.01) ** 2) * 1.5, 50)
+    grid = np.geomspace(min(cpu_points) / 3, max(max(cpu_points), (a / 0.01) ** 2) * 1.5, 50)
     ax.loglog(grid, a / np.sqrt(grid), "-", lw=0.8, color=color)
 
 
@@ -68,7 +68,7 @@ def draw(data: dict, path: Path = FIGURE) -> Path:
         ax.axis("off")
     fig.suptitle(f"granpois (event-driven) and LAMMPS {data['lammps']['lammps']} granular (dt = t_c/50): "
                  "points measured, lines a/sqrt(CPU), dashed 1 %", fontsize=9)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0, 1, 0.98))
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
     plt.close(fig)

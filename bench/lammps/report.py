@@ -71,6 +71,27 @@ def cost_ratios(data: dict) -> list[str]:
     return out
 
 
+def bias_lines(data: dict) -> list[str]:
+    """Per scene and quantity: DEM's relative difference from granpois at each stiffness, and the
+    softest stiffness from which on it stays within 2 combined standard errors."""
+    out = []
+
+    def line(label, entries, get):
+        parts = [f"{get(e)['rel'] * 100:+.2f} %" for e in entries]
+        ok = [abs(get(e)["z"]) <= 2.0 for e in entries]
+        first = next((e["stiffness"] for i, e in enumerate(entries) if all(ok[i:])), None)
+        within = (f"within 2 σ from t_c/t_free = {first:g} on" if first is not None else "not within 2 σ at any stiffness")
+        out.append(f"- {label}: " + " → ".join(parts) + f" ({within})")
+
+    h = data["hcs"]
+    for q in ("zeta", "kurtosis"):
+        line(f"HCS, {q}", h["lammps"], lambda e, q=q: e["vs_granpois"][q])
+    for name, s in data["wall_scenes"].items():
+        for k, label in KEY.items():
+            line(f"{name}, {label}", s["lammps"], lambda e, k=k: e["vs_granpois"][k])
+    return out
+
+
 def restitution_lines(data: dict) -> list[str]:
     lines = ["| e_n | relative speed | dim | e measured, formula's γ_n | e measured, calibrated γ_n | γ_n scale |",
              "|---|---|---|---|---|---|"]
@@ -118,7 +139,8 @@ def render(data: dict) -> str:
              f"Measured {m['date']} on commit {m['commit']}, {m['cpu']} ({m['cores']} cores, shared; load average "
              f"{m['loadavg_at_start']} at the start), Python {m['python']}, numba {m['numba']}, numpy {m['numpy']}; "
              f"LAMMPS {lv['lammps']} (PyPI wheel `lammps` {lv['wheel']}, GRANULAR {'yes' if lv['granular'] else 'no'}, "
-             f"OPENMP {'yes' if lv['openmp'] else 'no'}), serial unless said. The suite took {duration(data['wall_s'])}. "
+             f"OPENMP {'yes' if lv['openmp'] else 'no'}), serial unless said. The suite took {duration(data['wall_s'])} "
+             f"({duration(data.get('cpu_s'))} of it CPU time of its process, the rest waiting for the shared cores). "
              "Reproduce with `make bench-lammps` (it sets up its own `.venv-lammps` with the `lammps` and `mpich` "
              "wheels; neither is a dependency of granpois). Numbers: `bench/results/lammps.json` and `.csv`.", "",
              "## The DEM model and its check", "",
@@ -168,15 +190,23 @@ def render(data: dict) -> str:
                   "CPU to 1 %: (SE/1 %)² times the CPU of the measured run. χ²/bin: the mean over bins of the squared "
                   "difference of the profile from granpois' in combined errors (≈ 1 when they agree).", ""]
         lines += wall_table(s)
-        warn = sorted({w for e in [g] + s["lammps"] for w in e["warnings"]})
-        if warn:
-            lines += ["", "`granpois bin` warned: " + "; ".join(warn)]
+        warned = [("granpois" if e is g else f"LAMMPS {e['stiffness']:g}") for e in [g] + s["lammps"]
+                  if any("too short for the blocking criterion" in w for w in e["warnings"])]
+        if warned:
+            lines += ["", f"`granpois bin` warned for {', '.join(warned)} that the window is too short for its blocking "
+                      "criterion (the mean flow, which Q and the slip follow, wants blocks of ~20 correlation times): "
+                      "those error bars, and the σ built from them, may be underestimates. Blocks used: "
+                      + ", ".join(f"{'granpois' if e is g else e['stiffness']}: {e['block']['frames']} frames x "
+                                  f"{e['block']['n_blocks']}" for e in [g] + s["lammps"]) + "."]
     lines += ["", "## LAMMPS with OPENMP on both cores", ""] + omp_lines(data)
     lines += ["", "## The figure", "", "![relative standard error against CPU seconds](lammps_speed_error.png)", "",
               "Relative standard error against CPU seconds (one core): granpois in black, LAMMPS one colour per "
               "stiffness. Channel points are the rms jackknife errors of 1, 2, 4 and 8 disjoint windows of the "
               "measured run; lines are a/√CPU through the whole run; the dashed line is 1 %.", "",
-              "## What the numbers say", "", "CPU to a 1 % standard error, LAMMPS over granpois:", ""]
+              "## What the numbers say", "",
+              "DEM minus granpois, relative, at t_c/t_free = " + " → ".join(f"{s:g}" for s in data["stiffness"]) + ":", ""]
+    lines += bias_lines(data)
+    lines += ["", "CPU to a 1 % standard error, LAMMPS over granpois (the bias above not included):", ""]
     lines += cost_ratios(data)
     lines += ["", INTERPRETATION]
     return "\n".join(lines) + "\n"

@@ -35,7 +35,10 @@ HCS = dict(dim=3, nu=0.1, e_n=0.9, T0=1.0, n=2000, t_end=8.0, frame_dt=0.1, fit_
 WALL_SCENES = {
     "2D channel": dict(config="configs/bimodality_nu0.1.toml",
                        set=dict(W_d=31.5, e_n=0.9, collisions_per_particle=0.0, frame_dt=0.5, checkpoint_dt=1e9),
-                       t_from=150.0, measure_granpois=1600.0, relax=40.0, measure_lammps=400.0),
+                       t_from=150.0, measure_granpois=1600.0, relax=40.0, measure_lammps=500.0),
+    "3D plates": dict(config="configs/plates_ch5.toml",
+                      set=dict(W_d=10.0, frame_dt=0.5, checkpoint_dt=1e9, checkpoint_wall_s=1e9),
+                      t_from=50.0, measure_granpois=800.0, relax=20.0, measure_lammps=160.0),
 }
 KEY = {"T_0": "centre temperature T_0", "y_walls.U_w": "slip velocity U_w", "Q": "mass flux Q"}
 PROFILES = ("Ux", "T", "nu")

@@ -11,7 +11,7 @@ import time
 from .. import machine, results
 from . import driver, impacts, scenes
 
-PAIR_CHECK = ((0.9, 1.0), (0.9, 10.0), (0.7, 1.0))  # (e_n, relative speed) at t_c = 0.01
+PAIR_CHECK = ((0.9, 1.0), (0.9, 10.0), (0.85, 1.0), (0.7, 1.0))  # (e_n, relative speed) at t_c = 0.01
 OMP_SCENE = "2D channel"
 
 
@@ -65,7 +65,24 @@ def csv_rows(data: dict) -> list[dict]:
     return rows
 
 
+def rerender() -> None:
+    """docs/lammps.md and the figure again from bench/results/lammps.json (measures nothing)."""
+    import json
+
+    from .figure import draw
+    from .report import write
+
+    data = json.loads((results.RESULTS_DIR / "lammps.json").read_text())
+    draw(data)
+    log(f"written: {write(data)}")
+
+
 def main() -> None:
+    import sys
+
+    if sys.argv[1:] == ["--report"]:
+        rerender()
+        return
     info = machine.describe()
     tick = time.monotonic()
     data = {"machine": info, "lammps": driver.version(), "stiffness": list(scenes.STIFFNESS)}
@@ -89,6 +106,7 @@ def main() -> None:
                                    f"{r['us_wall_per_step']:.1f} us wall per step" for r in data["omp"]["rows"]))
     data["loadavg_at_end"] = [float(x) for x in open("/proc/loadavg").read().split()[:3]]
     data["wall_s"] = time.monotonic() - tick
+    data["cpu_s"] = time.process_time()
     data = strip_private(data)
     from .figure import draw
     from .report import write
