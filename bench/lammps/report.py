@@ -81,6 +81,9 @@ def bias_lines(data: dict) -> list[str]:
         ok = [abs(get(e)["z"]) <= 2.0 for e in entries]
         first = next((e["stiffness"] for i, e in enumerate(entries) if all(ok[i:])), None)
         within = (f"within 2 σ from t_c/t_free = {first:g} on" if first is not None else "not within 2 σ at any stiffness")
+        last, before = get(entries[-1]), get(entries[-2])
+        if abs(last["z"]) > 2.0 and abs(last["rel"]) >= abs(before["rel"]) - math.hypot(last["rel_err"], before["rel_err"]):
+            within += "; **does not shrink** from the middle stiffness to the stiffest"
         out.append(f"- {label}: " + " → ".join(parts) + f" ({within})")
 
     h = data["hcs"]
@@ -213,18 +216,33 @@ def render(data: dict) -> str:
 
 
 INTERPRETATION = """\
-Two things add up against DEM in these scenes. Its cost per unit of simulated time grows as √k_n (the time step
-follows t_c), while an event-driven code pays per collision, whatever the stiffness; and its soft contacts move
-the answer: the table's "vs granpois" columns are the systematic error at each stiffness, in percent and in
-combined standard errors. The bias shrinks as the contacts get stiffer, so a DEM user must pick a stiffness whose
-bias is below the error they want, and pay its time step; the error bars above show at which stiffness the bias
-drops below 1 % for each quantity.
+What this means for a user. Two things add up against DEM in these scenes. Its cost per unit of simulated time
+grows as √k_n (the time step follows t_c; the "CPU ms per unit time" columns grow about 3x per step of √10 in
+t_c), while an event-driven code pays per collision whatever the stiffness. And its soft contacts move the
+answer: the "vs granpois" columns are DEM's systematic error. In the HCS the cooling coefficient falls short
+roughly in proportion to t_c/t_free (a particle in contact is not free to collide with another, so fewer
+collisions dissipate per unit time) while the kurtosis does not move; in the flows the centre temperature
+comes out high by several percent at t_c/t_free = 0.1. A DEM user must therefore pick the stiffness at which
+the bias is below the error they want, and pay its time step: for a 1 % answer here that is t_c/t_free ≈ 0.01,
+where LAMMPS needs the CPU multiples listed above for its statistical error alone, on one core each.
 
-Where DEM is competitive: not in these dilute and moderately dense flows (ν = 0.1, contacts far shorter than the
-time between collisions), which are the regime of the thesis. DEM's cost is per particle and time step, not per
-collision, so it gains on an event-driven code where collisions are so frequent that an EDMD spends most of its
-events on the same few neighbours: dense, long-lasting contacts (packings near jamming, slow plugs), where EDMD
-needs its TC model to avoid inelastic collapse and its event rate diverges. That regime was not measured here.
+A difference that does not shrink from the middle stiffness to the stiffest (flagged above) is not the
+softness of the contacts: the suite does not explain it. The single impacts match (e_n, e_w and β_w measured in
+LAMMPS above), the two codes start from the same particles and go through the same estimator; what remains is
+the error bars, which `granpois bin` warns may be underestimates where its window is short, and the wall model
+(β_w = 0 run as −0.001, e_w = 1 as 0.9999).
+
+LAMMPS' OPENMP build on both cores did not help on this shared machine: with the cores oversubscribed by
+other processes, two threads that meet at a barrier every step wait for each other, and a step of a few
+hundred particles took far longer than serial (table above). On a quiet machine and at larger N it may
+differ; that was not measured.
+
+Where DEM is competitive: not in these dilute and moderately dense flows (ν = 0.1 to 0.15, contacts far shorter
+than the time between collisions), which are the regime of the thesis. DEM's cost is per particle and time
+step, not per collision, so it gains on an event-driven code where collisions are so frequent that the event
+rate, not the particle count, sets the cost: dense, long-lasting contacts (packings near jamming, slow plugs,
+clusters at small e_n), where EDMD needs its TC model to avoid inelastic collapse and its events per unit time
+diverge. That regime was not measured here.
 """
 
 
