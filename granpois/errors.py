@@ -1,4 +1,12 @@
-"""The few exception classes granpois raises; messages say what to do next."""
+"""The exit codes of granpois and the few exception classes it raises; messages say what to do next.
+
+Importing this module imports nothing else, so the command line, the runs and the sweeps share it.
+"""
+
+EXIT_DONE = 0  # the command did what it was asked
+EXIT_FAILED = 1  # a run or an analysis failed (engine error, missing optional package, ...)
+EXIT_USAGE = 2  # bad input: a config key, an option, a run directory
+EXIT_INTERRUPTED = 75  # EX_TEMPFAIL: SIGTERM or Ctrl-C after a checkpoint; `granpois resume RUN_DIR` goes on
 
 
 class GranpoisError(Exception):

@@ -20,11 +20,10 @@ from .config import Config
 from .config import load as load_config
 from .engine import codes
 from .io import STRESS_OBSERVABLE
-from .errors import EngineError, Interrupted, RunDirError  # noqa: F401 - Interrupted is part of this API
+from .errors import EXIT_INTERRUPTED, EngineError, Interrupted, RunDirError  # noqa: F401 - part of this API
 from .progress import Progress
 
 CHUNK_WALL_S = 0.25
-EXIT_INTERRUPTED = 75  # EX_TEMPFAIL: "interrupted, resumable" -- run `granpois resume RUN_DIR`
 
 OBSERVABLES = {  # name: (shape given dim, dtype), as stored under /observables
     "kinetic_energy": (lambda dim: (), np.float64),

@@ -49,7 +49,7 @@ from pathlib import Path
 
 from . import config as _config
 from .config import read_toml, tomllib
-from .errors import ConfigError, RunDirError
+from .errors import EXIT_DONE, EXIT_FAILED, EXIT_INTERRUPTED, EXIT_USAGE, ConfigError, RunDirError
 
 INDEX = "index.csv"
 SWEEP_FILE = "sweep.toml"
@@ -61,7 +61,6 @@ SLURM_DIR = "slurm"
 ANALYSES = {"bin": "summary.toml", "spectrum": "spectrum_summary.toml", "vdf": "vdf_summary.toml"}
 EXTENDABLE = ("t_end", "collisions_per_particle")  # `--extend` lets these grow in an existing point
 MAX_NAME = 200  # characters of a point directory name (file systems allow 255 bytes)
-EXIT_DONE, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 75
 
 
 # --- reading a sweep config ------------------------------------------------------------------------

@@ -17,7 +17,7 @@ from click.testing import CliRunner
 
 from granpois import __version__
 from granpois.analysis import spectrum as sp
-from granpois.cli_spectrum import spectrum
+from granpois.cli.analyses import spectrum
 from granpois.config import from_dict
 from granpois.errors import ConfigError, RunDirError
 from granpois.io import h5md
@@ -363,7 +363,7 @@ def test_bad_run_dirs_give_one_line_errors(tmp_path):
 
 
 def test_help_does_not_import_numpy():
-    code = "import sys, granpois.cli_spectrum; assert 'numpy' not in sys.modules and 'h5py' not in sys.modules"
+    code = "import sys, granpois.cli.analyses; assert 'numpy' not in sys.modules and 'h5py' not in sys.modules"
     subprocess.run([sys.executable, "-c", code], check=True)
 
 

@@ -19,7 +19,7 @@ from test_bin import write_run
 
 from granpois.analysis import profiles, vdf
 from granpois.analysis.binning import make_grid
-from granpois.cli_vdf import vdf as vdf_command
+from granpois.cli.analyses import vdf as vdf_command
 from granpois.config import from_dict, tomllib
 from granpois.errors import ConfigError
 
@@ -496,11 +496,11 @@ def test_duct_bins_components_and_files(tmp_path):
 
 
 def test_the_command_module_imports_only_click():
-    """`granpois --help` stays instant: granpois.cli_vdf imports numpy, h5py and the analysis only when
+    """`granpois --help` stays instant: granpois.cli.analyses imports numpy, h5py and the analysis only when
     the command runs."""
     import subprocess
     import sys
 
-    code = "import sys, granpois.cli_vdf; print(sorted(m for m in ('numpy', 'h5py', 'numba') if m in sys.modules))"
+    code = "import sys, granpois.cli.analyses; print(sorted(m for m in ('numpy', 'h5py', 'numba') if m in sys.modules))"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"

@@ -15,12 +15,7 @@ from pathlib import Path
 
 import click
 
-
-def _guarded(action):
-    """granpois.cli's error handling; it imports nothing heavy, so a finished sweep point stays cheap."""
-    from .cli import _guarded as guarded
-
-    return guarded(action)
+from .common import guarded
 
 
 @click.command("sweep")
@@ -53,8 +48,8 @@ def sweep(config_file, out, overrides, extend, dry_run, slurm, time_limit, parti
     """
 
     def action():
-        from . import slurm as slurm_mod
-        from . import sweep as sweep_mod
+        from .. import slurm as slurm_mod
+        from .. import sweep as sweep_mod
 
         spec = sweep_mod.read(config_file, list(overrides))
         sweep_dir = out or Path("runs") / config_file.stem
@@ -87,7 +82,7 @@ def sweep(config_file, out, overrides, extend, dry_run, slurm, time_limit, parti
             click.echo(f"job array: sbatch {path}", err=True)
         click.echo(f"run it: make -j2 -C {sweep_dir}   (or make -j2 sweep SWEEP={sweep_dir})")
 
-    _guarded(action)
+    guarded(action)
 
 
 @click.command("sweep-point")
@@ -101,14 +96,14 @@ def sweep_point(point_dir, retry):
     """
 
     def action():
-        from . import sweep as sweep_mod
-        from .errors import RunDirError
+        from .. import sweep as sweep_mod
+        from ..errors import RunDirError
 
         if not point_dir.is_dir():
             raise RunDirError(f"POINT_DIR {point_dir}: no such directory")
         return sweep_mod.run_point(point_dir, retry=retry)
 
-    code = _guarded(action)
+    code = guarded(action)
     sys.exit(code or 0)
 
 
@@ -121,7 +116,7 @@ def status(sweep_dir, only):
     """Each point's state: pending, running, checkpointed at t, done, or failed with its reason."""
 
     def action():
-        from . import sweep as sweep_mod
+        from .. import sweep as sweep_mod
 
         rows = sweep_mod.status(sweep_dir)
         width = max((len(r.name) for r in rows), default=4)
@@ -135,7 +130,7 @@ def status(sweep_dir, only):
         click.echo(f"{sweep_dir}: {len(rows)} points: "
                    + ", ".join(f"{counts[s]} {s}" for s in order if s in counts), err=True)
 
-    _guarded(action)
+    guarded(action)
 
 
 @click.command("collect")
@@ -148,11 +143,11 @@ def collect(sweep_dir, out, columns):
     """Gather every point's summary.toml (from granpois bin) into one CSV table, one row per point."""
 
     def action():
-        from . import sweep as sweep_mod
+        from .. import sweep as sweep_mod
 
         cols = [c.strip() for c in columns.split(",") if c.strip()] if columns else None
         path, n, have = sweep_mod.collect(sweep_dir, out, cols)
         missing = f"; {n - have} without a summary yet (see `granpois status {sweep_dir}`)" if have < n else ""
         click.echo(f"wrote {path}: {n} points, {have} with summary.toml{missing}")
 
-    _guarded(action)
+    guarded(action)

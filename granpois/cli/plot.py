@@ -12,8 +12,9 @@ from pathlib import Path
 
 import click
 
-FAMILIES = ("fields", "energy", "vdf", "spectrum", "snapshot")
+from .common import guarded, run_dir_argument
 
+FAMILIES = ("fields", "energy", "vdf", "spectrum", "snapshot")
 
 
 def _is_sweep(path: Path) -> bool:
@@ -42,8 +43,8 @@ def plot(path, only, at, colour, x_key, y_key, by_key, logx, logy):
     """
 
     def action():
-        from .errors import ConfigError, RunDirError
-        from .plots import plot_run, plot_sweep, require_matplotlib
+        from ..errors import ConfigError, RunDirError
+        from ..plots import plot_run, plot_sweep, require_matplotlib
 
         require_matplotlib()
         if not path.is_dir():
@@ -73,13 +74,11 @@ def plot(path, only, at, colour, x_key, y_key, by_key, logx, logy):
             click.echo(f"note: {text}", err=True)
         click.echo(f"wrote {out}")
 
-    from .cli import _guarded
-
-    _guarded(action)
+    guarded(action)
 
 
 @click.command("export")
-@click.argument("run_dir", type=click.Path(file_okay=False, path_type=Path))
+@run_dir_argument()
 @click.option("--format", "fmt", type=click.Choice(["xyz", "gsd"]), required=True,
               help="Extended XYZ (text; OVITO, ASE) or GSD (binary; OVITO, HOOMD-blue, freud).")
 @click.option("--every", type=int, default=1, show_default=True, metavar="K", help="Write every K-th frame.")
@@ -93,11 +92,9 @@ def export(run_dir, fmt, every, t_from, t_to, out):
     """
 
     def action():
-        from . import export as exporter
+        from .. import export as exporter
 
         path, frames = exporter.export(run_dir, fmt, every=every, t_from=t_from, t_to=t_to, out=out)
         click.echo(f"wrote {path} ({frames} frames)")
 
-    from .cli import _guarded
-
-    _guarded(action)
+    guarded(action)
