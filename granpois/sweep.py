@@ -48,6 +48,7 @@ import time
 from pathlib import Path
 
 from . import config as _config
+from .analysis import registry
 from .config import read_toml, tomllib
 from .errors import EXIT_DONE, EXIT_FAILED, EXIT_INTERRUPTED, EXIT_USAGE, ConfigError, RunDirError
 
@@ -58,7 +59,7 @@ STATE_FILE = "point.toml"
 LOCK_FILE = "point.lock"
 COLLECT_FILE = "collect.csv"
 SLURM_DIR = "slurm"
-ANALYSES = {"bin": "summary.toml", "spectrum": "spectrum_summary.toml", "vdf": "vdf_summary.toml"}
+ANALYSES = {name: a.summary for name, a in registry.ANALYSES.items()}  # name -> the file that marks it done
 EXTENDABLE = ("t_end", "collisions_per_particle")  # `--extend` lets these grow in an existing point
 MAX_NAME = 200  # characters of a point directory name (file systems allow 255 bytes)
 
@@ -174,6 +175,10 @@ def _parse_analyses(spec, where: str) -> dict:
         if words and not words[0].startswith("-"):
             raise ConfigError(f"{where}: [sweep.analyses] {name} = {value!r}: options only; the run directory is "
                               "filled in per point")
+        try:
+            registry.get(name).parse(words)  # a bad option shows now, not in every point
+        except ConfigError as exc:
+            raise ConfigError(f"{where}: [sweep.analyses] {name} = {value!r}: {exc}") from None
         out[name] = value
     out.setdefault("bin", "")
     return {name: out[name] for name in ANALYSES if name in out}  # fixed order: bin first
@@ -736,11 +741,10 @@ def _run_steps(point_dir: Path, state: dict, cfg_hash: str, analyses: dict, say,
             write_state(point_dir, state)
             code, reason = _run_analysis(point_dir, analysis, args)
             if code != 0:
-                state.update(state="failed", kind="analysis", exit_code=code,
-                             reason=f"granpois {analysis}: {reason or f'exit code {code}'}")
+                state.update(state="failed", kind="analysis", exit_code=code, reason=f"granpois {analysis}: {reason}")
                 write_state(point_dir, state)
                 say(f"failed: {state['reason']}")
-                return code if code in (EXIT_FAILED, EXIT_USAGE) else EXIT_FAILED
+                return code
             state["analyses"] = {**state.get("analyses", {}), analysis: {"args": args, "run": run_sig}}
         state.update(state="done", step="done", config=cfg_hash, exit_code=0)
         for key in ("reason", "kind"):
@@ -784,48 +788,24 @@ def _short_of_end(sim) -> bool:
     return before_t and before_pairs
 
 
-class _Tee(_TextSink):
-    """Passes text through and keeps it (the analysis' error line is read from it)."""
-
-    def __init__(self, stream):
-        super().__init__(stream)
-        self.lines = []
-
-    def _write(self, text: str) -> int:
-        self.lines.append(text)
-        return self.stream.write(text)
-
-
 def _run_analysis(point_dir: Path, analysis: str, args: str) -> tuple[int, str | None]:
-    """`granpois <analysis> POINT_DIR <args>` in this process; (exit code, its error line)."""
-    from .cli import main
+    """`granpois <analysis> POINT_DIR <args>` through the analysis registry; (exit code, the error or None)."""
+    from .analysis import registry
+    from .errors import GranpoisError
 
-    if analysis not in main.commands:
-        return EXIT_USAGE, f"this granpois has no `{analysis}` command"
-    tee = _Tee(sys.stderr)
-    old = sys.stderr
-    sys.stderr = tee
+    def err(text):
+        print(text, file=sys.stderr, flush=True)
+
+    report = registry.Reporter(say=err, warn=err, out=lambda text: print(text, flush=True))
+    command = shlex.join(["granpois", analysis, str(point_dir), *shlex.split(args)])
     try:
-        main.main(args=[analysis, str(point_dir), *shlex.split(args)], prog_name="granpois", standalone_mode=False)
-        code = 0
-    except SystemExit as exc:
-        code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else EXIT_FAILED)
-    except Exception as exc:  # click usage errors (a bad option in [sweep.analyses]) and the like
-        import click
-
-        if isinstance(exc, click.ClickException):
-            exc.show()
-            code = exc.exit_code
-        else:
-            raise
-    finally:
-        sys.stderr = old
-    lines = [line.strip() for line in "".join(tee.lines).splitlines() if line.strip()]
-    errors = [line for line in lines if "error:" in line.lower()]
-    reason = errors[-1] if errors else (lines[-1] if lines and code else None)
-    if reason and reason.startswith("granpois: error: "):
-        reason = reason[len("granpois: error: "):]
-    return code, reason
+        entry = registry.get(analysis)
+        entry.run(point_dir, entry.parse(args), command=command, report=report)
+    except (ConfigError, RunDirError) as exc:
+        return EXIT_USAGE, str(exc)
+    except GranpoisError as exc:
+        return EXIT_FAILED, str(exc)
+    return EXIT_DONE, None
 
 
 # --- status and collect --------------------------------------------------------------------------------

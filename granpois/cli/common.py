@@ -1,4 +1,4 @@
-"""What the command modules share: errors turned into one line and an exit code, window options, the echo.
+"""What the command modules share: errors turned into one line and an exit code, the echo.
 
 Only click and granpois.errors are imported here (nothing heavy), and no other module of granpois.cli,
 so every command module can use it without an import circle. Exit codes: granpois.errors.
@@ -36,22 +36,6 @@ def guarded(action):
         fail(str(exc), EXIT_FAILED)
 
 
-_WINDOW = (
-    click.option("--from", "t_from", type=float, metavar="T0",
-                 help="Window start (default: the end of the transient detected from E(t))."),
-    click.option("--to", "t_to", type=float, metavar="T1", help="Window end (default: the last frame)."),
-    click.option("--fluct", type=click.Choice(["mean", "instant"]), default="mean", show_default=True,
-                 help="Fluctuations about the time-averaged bin mean, or the instantaneous one (eq. 2.23)."),
-)
-
-
-def window_options(command):
-    """--from, --to and --fluct, as `bin` and `vdf` share them: the time window and the fluctuation definition."""
-    for option in reversed(_WINDOW):  # applied bottom-up, like stacked decorators, so --help keeps this order
-        command = option(command)
-    return command
-
-
 def format_word(value) -> str:
     """An option value as it is echoed: integral floats without ".0" (1, not 1.0), others exactly."""
     if isinstance(value, float):
@@ -78,6 +62,9 @@ def command_line(ctx: click.Context, skip: tuple[str, ...] = ()) -> str:
     return shlex.join(parts)
 
 
+RUN_DIR = click.Path(file_okay=False, path_type=Path)  # the type of a RUN_DIR argument
+
+
 def run_dir_argument(name: str = "run_dir"):
     """The RUN_DIR argument of the commands that read a run directory."""
-    return click.argument(name, type=click.Path(file_okay=False, path_type=Path))
+    return click.argument(name, type=RUN_DIR)
