@@ -376,10 +376,33 @@ def test_failures_are_recorded_with_their_reason(tmp_path):
     assert [s.state for s in sw.status(out2)] == ["done"]
 
 
+def test_a_collapsing_point_fails_alone_and_make_ends_with_one_summary_line(tmp_path):
+    """Plain `make -j2` (no -k): the point with e_n = 0, t_c = 0 collapses and is recorded as failed, the
+    other two run to their end, and make exits non-zero after one line counting done, failed (with the
+    reason) and pending points."""
+    out = tmp_path / "sw"
+    base = TINY + "t_c = 0.0\n[sweep]\ne_n = [0.0, 0.9, 0.95]\n"
+    sw.expand(sw.read(write(tmp_path, base)), out)
+    r = make(out)
+    assert r.returncode != 0
+    states = {s.name: s for s in sw.status(out)}
+    assert [states[n].state for n in ("e_n=0", "e_n=0.9", "e_n=0.95")] == ["failed", "done", "done"]
+    assert "inelastic collapse" in states["e_n=0"].detail
+    summary = [line for line in r.stderr.splitlines() if " points: " in line]
+    assert len(summary) == 1, r.stderr
+    assert summary[0].startswith(f"{out}: 3 points: 2 done, 1 failed (e_n=0: exit 1 in run: inelastic collapse at t = ")
+    assert summary[0].endswith("), 0 pending")
+    rows = list(csv.DictReader(line for line in open(out / "collect.csv") if not line.startswith("#")))
+    assert [(row["name"], row["state"], bool(row["Q"])) for row in rows] == [
+        ("e_n=0", "failed", False), ("e_n=0.9", "done", True), ("e_n=0.95", "done", True)]
+    r = granpois("status", out, "--summary")
+    assert r.returncode == 1 and r.stdout == "" and r.stderr.strip() == summary[0]
+
+
 def test_one_process_per_point(tmp_path):
     out = tmp_path / "sw"
     sw.expand(sw.read(write(tmp_path, TINY + "[sweep]\ne_n = [0.9]\n")), out)
-    lock = sw._Lock(out / "e_n=0.9")
+    lock = sw.Lock(out / "e_n=0.9")
     assert lock.acquire()
     try:
         assert sw.status(out)[0].state == "running"

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import click
 
+from ..errors import EXIT_FAILED
 from .common import guarded
 
 
@@ -48,8 +49,8 @@ def sweep(config_file, out, overrides, extend, dry_run, slurm, time_limit, parti
     """
 
     def action():
-        from .. import slurm as slurm_mod
         from .. import sweep as sweep_mod
+        from ..sweep import slurm as slurm_mod
 
         spec = sweep_mod.read(config_file, list(overrides))
         sweep_dir = out or Path("runs") / config_file.stem
@@ -112,25 +113,26 @@ def sweep_point(point_dir, retry):
 @click.option("--state", "only", multiple=True,
               type=click.Choice(["pending", "running", "checkpointed", "done", "failed"]),
               help="List only the points in this state (repeatable).")
-def status(sweep_dir, only):
-    """Each point's state: pending, running, checkpointed at t, done, or failed with its reason."""
+@click.option("--summary", is_flag=True, help="Only the summary line (done, failed with reasons, pending); exit "
+              "code 1 unless every point is done.")
+def status(sweep_dir, only, summary):
+    """Each point's state: pending, running, checkpointed at t, done, or failed with its reason; then one
+    summary line."""
 
     def action():
         from .. import sweep as sweep_mod
 
         rows = sweep_mod.status(sweep_dir)
         width = max((len(r.name) for r in rows), default=4)
-        counts = {}
-        for r in rows:
-            counts[r.state] = counts.get(r.state, 0) + 1
+        for r in rows if not summary else ():
             if only and r.state not in only:
                 continue
             click.echo(f"p{r.index:<4} {r.name:<{width}}  {r.state:<12} {r.detail}".rstrip())
-        order = ["done", "running", "checkpointed", "pending", "failed"]
-        click.echo(f"{sweep_dir}: {len(rows)} points: "
-                   + ", ".join(f"{counts[s]} {s}" for s in order if s in counts), err=True)
+        click.echo(sweep_mod.summary_line(sweep_dir, rows), err=True)
+        return summary and any(r.state != "done" for r in rows)
 
-    guarded(action)
+    if guarded(action):
+        sys.exit(EXIT_FAILED)
 
 
 @click.command("collect")

@@ -118,3 +118,19 @@ def read(run_dir: Path) -> tuple[System, dict, Path]:
             errors.append(f"{path.name}: {exc}")
     detail = "; ".join(errors) if errors else "no checkpoint.h5"
     raise RunDirError(f"{run_dir}: no readable checkpoint ({detail})")
+
+
+def checkpoint_info(run_dir: Path) -> dict | None:
+    """What the newest readable checkpoint of run_dir says, without loading the state: {"t": its time,
+    "finished": the driver's flag, "file": its name}; None if there is no readable checkpoint."""
+    for name in (NAME, PREV):
+        path = Path(run_dir) / name
+        if not path.exists():
+            continue
+        try:
+            with h5py.File(path, "r") as f:
+                return {"t": float(f["state/acc"][codes.A_TNOW]), "file": name,
+                        "finished": bool(f["driver"].attrs.get("finished", 0))}
+        except (OSError, KeyError):
+            continue
+    return None

@@ -25,9 +25,11 @@ import re
 import shlex
 from pathlib import Path
 
-from .errors import ConfigError
+from ..errors import ConfigError
+from ..io.files import atomic_write_text
 
 SCRIPT = "sweep.sbatch"
+SLURM_DIR = "slurm"  # the task output files, in the sweep directory
 DEFAULTS = dict(time="01:00:00", partition=None, account=None, limit=20, signal_lead=300, mem=None,
                 cpus=1, max_requeues=20, extra=(), setup=())
 
@@ -96,7 +98,7 @@ def script(sweep_dir: Path, names: list[str], opts: SlurmOptions, granpois_cmd: 
     n = len(names)
     if n == 0:
         raise ConfigError("a sweep without points has no job array")
-    out = sweep_dir / "slurm" / "%x_%A_%a.out"
+    out = sweep_dir / SLURM_DIR / "%x_%A_%a.out"
     sb = [f"--job-name={job_name}", f"--array=0-{n - 1}%{min(opts.limit, n)}", f"--time={opts.time}",
           f"--signal=B:USR1@{opts.signal_lead}", "--requeue", "--open-mode=append",
           f"--output={out}", f"--chdir={sweep_dir}", "--ntasks=1", f"--cpus-per-task={opts.cpus}"]
@@ -158,12 +160,10 @@ exit "$rc"
 
 def write_script(sweep_dir: Path, names: list[str], opts: SlurmOptions, granpois_cmd: str) -> Path:
     """Write sweep.sbatch (and the slurm/ directory for the task output files); returns its path."""
-    from .sweep import _atomic_write
-
     sweep_dir = Path(sweep_dir)
-    (sweep_dir / "slurm").mkdir(parents=True, exist_ok=True)
+    (sweep_dir / SLURM_DIR).mkdir(parents=True, exist_ok=True)
     job_name = "granpois-" + re.sub(r"[^A-Za-z0-9_.-]", "_", sweep_dir.resolve().name)
     path = sweep_dir / SCRIPT
-    _atomic_write(path, script(sweep_dir, names, opts, granpois_cmd, job_name))
+    atomic_write_text(path, script(sweep_dir, names, opts, granpois_cmd, job_name))
     path.chmod(0o755)
     return path

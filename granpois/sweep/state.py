@@ -1,0 +1,119 @@
+"""The state of one sweep point: point.toml (what ran, when, how it ended), its lock, its file signatures.
+
+point.toml is rewritten atomically at every step of `run_point`; point.lock is held (flock) by the one
+process working on the point, so `status` can tell a running point from one whose process is gone.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from pathlib import Path
+
+from ..config import tomllib
+from ..io.files import atomic_write_text
+from .spec import ANALYSES, LOCK_FILE, STATE_FILE
+
+
+def read_state(point_dir: Path) -> dict:
+    """point.toml as a dict ({} if there is none; state "unknown" if it is unreadable)."""
+    path = Path(point_dir) / STATE_FILE
+    try:
+        return tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        return {}
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError):
+        return {"state": "unknown", "reason": f"{STATE_FILE} unreadable"}
+
+
+def write_state(point_dir: Path, state: dict) -> None:
+    """Replace point.toml by `state` (None values left out) and the time of writing."""
+    import tomli_w
+
+    state = {k: v for k, v in state.items() if v is not None}
+    state["updated"] = now()
+    atomic_write_text(Path(point_dir) / STATE_FILE, tomli_w.dumps(state))
+
+
+def now() -> str:
+    """The local time as written into point.toml."""
+    return time.strftime("%Y-%m-%dT%H:%M:%S%z")
+
+
+def signature(path: Path) -> list:
+    """Size and modification time of a file: changes whenever the run writes it."""
+    try:
+        st = path.stat()
+    except FileNotFoundError:
+        return []
+    return [st.st_size, st.st_mtime_ns]
+
+
+def text_hash(path: Path) -> str:
+    """The first 16 hex digits of the file's SHA-256: tells whether a point's config.toml changed."""
+    import hashlib
+
+    return hashlib.sha256(path.read_bytes()).hexdigest()[:16]
+
+
+class Lock:
+    """An exclusive flock on point.lock: one process works on a point at a time (Linux maps flock to NFS
+    locks, so this holds across the nodes of a cluster too); released when the process ends, however."""
+
+    def __init__(self, point_dir: Path):
+        self.path = Path(point_dir) / LOCK_FILE
+        self.fd = None
+
+    def acquire(self, wait_s: float = 2.0) -> bool:
+        import fcntl
+
+        self.fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        deadline = time.monotonic() + wait_s  # `status` takes a shared lock for an instant: wait it out
+        while True:
+            try:
+                fcntl.flock(self.fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                return True
+            except OSError:
+                if time.monotonic() > deadline:
+                    os.close(self.fd)
+                    self.fd = None
+                    return False
+                time.sleep(0.05)
+
+    def release(self) -> None:
+        if self.fd is not None:
+            os.close(self.fd)
+            self.fd = None
+
+
+def is_locked(point_dir: Path) -> bool:
+    """True if some process holds the point's lock (a runner is working on it)."""
+    import fcntl
+
+    path = Path(point_dir) / LOCK_FILE
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except FileNotFoundError:
+        return False
+    try:
+        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+        return False
+    except OSError:
+        return True
+    finally:
+        os.close(fd)
+
+
+def slurm_id() -> str | None:
+    """JOB_TASK of the SLURM array task this process runs in (or the job id; None outside SLURM)."""
+    env = os.environ
+    if env.get("SLURM_ARRAY_JOB_ID") and env.get("SLURM_ARRAY_TASK_ID"):
+        return f"{env['SLURM_ARRAY_JOB_ID']}_{env['SLURM_ARRAY_TASK_ID']}"
+    return env.get("SLURM_JOB_ID")
+
+
+def analysis_done(point_dir: Path, state: dict, name: str, args: str, run_sig: list) -> bool:
+    """Whether point.toml records `name` done with these options on this run, and its summary is there."""
+    done = state.get("analyses", {}).get(name)
+    return (bool(done) and done.get("args") == args and done.get("run") == run_sig
+            and (point_dir / ANALYSES[name]).exists())
