@@ -328,7 +328,8 @@ def omega_at(dim: int, n: int) -> dict:
     """Collision frequency of an elastic periodic box over N_PAIRS collisions, batch-means error."""
     from granpois.engine import codes
     from granpois.engine.loop import advance
-    from granpois.validation import _temperature, enskog_frequency
+    from granpois.analysis.kinetic import collision_frequency
+    from granpois.validation import temperature
 
     from .measure import check_status
 
@@ -341,7 +342,7 @@ def omega_at(dim: int, n: int) -> dict:
         omegas.append(2.0 * (int(s.counts[codes.C_PAIR]) - c0) / (n * (s.t - t0)))
     cpu = time.process_time() - cpu
     omega, err = float(np.mean(omegas)), float(np.std(omegas, ddof=1) / math.sqrt(N_BLOCKS))
-    enskog = enskog_frequency(BOX_NU, dim, _temperature(s))
+    enskog = float(collision_frequency(BOX_NU, temperature(s), dim))
     return {"N": n, "omega": omega, "omega_err": err, "enskog": enskog, "vs_enskog": omega / enskog - 1.0,
             "vs_enskog_err": err / enskog, "cpu_per_million_collisions": cpu / (N_PAIRS / 1e6),
             "cpu_per_time": cpu / (N_PAIRS * 2.0 / (n * omega))}
