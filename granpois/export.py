@@ -22,12 +22,12 @@ is the event count, log `granpois/time` the simulation time. 2D runs have Lz = 0
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
 
 from .errors import ConfigError, RunDirError
+from .io.files import replacing
 from .optional import GSD_HINT, require
 
 FORMATS = ("xyz", "gsd")
@@ -147,11 +147,7 @@ def export(run_dir, fmt: str, *, every: int = 1, t_from: float | None = None, t_
     path = Path(out) if out is not None else run.dir / f"frames.{fmt}"
     if path.parent and not path.parent.is_dir():
         raise ConfigError(f"--out {path}: no such directory {path.parent}")
-    tmp = path.with_name(path.name + ".tmp")
     chunk = chunk_frames_for(run.n, run.dim)
-    try:
+    with replacing(path) as tmp:
         n = (_write_xyz if fmt == "xyz" else _write_gsd)(run, indices, tmp, chunk)
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
     return path, n

@@ -26,6 +26,7 @@ def validate(names, quick, report, list_only):
     def action():
         from .. import validation
         from ..errors import ConfigError
+        from ..io.files import atomic_write_text
 
         if list_only:
             for name, (_, fast) in validation.CHECKS.items():
@@ -44,7 +45,7 @@ def validate(names, quick, report, list_only):
                        f"(expected {r.expected:.6g} +- {r.tolerance:.3g}) [{r.wall_s:.1f} s]", err=True)
         if report:
             report.parent.mkdir(parents=True, exist_ok=True)
-            report.write_text(validation.report(results))
+            atomic_write_text(report, validation.report(results))
             click.echo(f"report: {report}")
         failed = [r.name for r in results if not r.passed]
         if failed:

@@ -6,6 +6,7 @@ and it is removed when the write fails. Importing this module imports nothing he
 
 from __future__ import annotations
 
+import contextlib
 import os
 import socket
 from pathlib import Path
@@ -17,20 +18,28 @@ def temporary_name(path: str | Path) -> Path:
     return path.with_name(f".{path.name}.{socket.gethostname()}.{os.getpid()}.tmp")
 
 
-def atomic_write_bytes(path: str | Path, data: bytes, fsync: bool = False) -> None:
-    """Replace `path` by `data` in one rename (after an fsync of the data when `fsync`)."""
+@contextlib.contextmanager
+def replacing(path: str | Path):
+    """Yield a temporary path beside `path` for a writer that needs a file name (a streamed export, a
+    figure); on a clean exit it replaces `path` in one rename (mode from the umask), on an error it is
+    removed and `path` is left as it was."""
     path = Path(path)
     tmp = temporary_name(path)
     try:
-        with open(tmp, "wb") as fh:
-            fh.write(data)
-            if fsync:
-                fh.flush()
-                os.fsync(fh.fileno())
+        yield tmp
         os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, path)
     finally:
         tmp.unlink(missing_ok=True)
+
+
+def atomic_write_bytes(path: str | Path, data: bytes, fsync: bool = False) -> None:
+    """Replace `path` by `data` in one rename (after an fsync of the data when `fsync`)."""
+    with replacing(path) as tmp, open(tmp, "wb") as fh:
+        fh.write(data)
+        if fsync:
+            fh.flush()
+            os.fsync(fh.fileno())
 
 
 def atomic_write_text(path: str | Path, text: str, fsync: bool = False) -> None:

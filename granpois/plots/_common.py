@@ -10,11 +10,11 @@ from __future__ import annotations
 
 import contextlib
 import csv
-import os
 from pathlib import Path
 
 import numpy as np
 
+from ..io.files import replacing
 from ..optional import PLOT_HINT, require
 
 DPI = 120
@@ -92,9 +92,8 @@ def figure(path: Path, kind: str):
         fig = Figure(figsize=SIZES[kind], dpi=DPI, layout="constrained")
         FigureCanvasAgg(fig)
         yield fig
-        tmp = Path(f"{path}.tmp")
-        fig.savefig(tmp, format="png", dpi=DPI)
-        os.replace(tmp, path)
+        with replacing(path) as tmp:
+            fig.savefig(tmp, format="png", dpi=DPI)
 
 
 def read_csv(path: Path, text: str | None = None) -> dict:

@@ -52,12 +52,11 @@ def _poiseuille(beta_w: float = 0.0):
     return y[keep], fields, errors, lam, t_centre, n_mean
 
 
-def _weighted_fit(columns, values, errors):
-    """Weighted least squares: coefficients and their standard errors."""
-    A = np.vstack(columns).T
-    w = 1.0 / np.asarray(errors) ** 2
-    cov = np.linalg.inv(A.T @ (A * w[:, None]))
-    return cov @ (A.T @ (w * values)), np.sqrt(np.diag(cov))
+def _fit(x, values, errors, degree: int):
+    """Weighted least-squares polynomial in x (weights 1/error^2): coefficients, highest power first, and
+    their standard errors from the unscaled covariance (the errors taken as known)."""
+    coef, cov = np.polyfit(x, values, degree, w=1.0 / np.asarray(errors), cov="unscaled")
+    return coef, np.sqrt(np.diag(cov))
 
 
 @check(quick=True)
@@ -65,7 +64,7 @@ def check_poiseuille_bimodality() -> Check:
     """The temperature has a local minimum at the centre: T/T_c = 1 + a y*^2 - b y*^4 with a > 0."""
     y, f, e, lam, t_c, _ = _poiseuille()
     ys = y / lam
-    (c0, c2, c4), (d0, d2, d4) = _weighted_fit([np.ones_like(ys), ys ** 2, ys ** 4], f["T"], e["T"])
+    (c4, c2, c0), (d4, d2, d0) = _fit(ys ** 2, f["T"], e["T"], 2)  # T = c0 + c2 y*^2 + c4 y*^4
     g_star = lam / (2 * t_c)  # g = 1; v0^2 = 2 T_c
     bgk = 5.0 * g_star ** 2
     return Check("poiseuille_bimodality", "2D channel, elastic, nu = 0.02, W = 190 d, L = 100 d, beta_w = 0 "
@@ -85,8 +84,8 @@ def check_poiseuille_momentum_balance() -> Check:
     h = POISEUILLE["W_d"] / POISEUILLE_BINS
     G = np.cumsum(f["n"]) * h - f["n"] * h / 2  # g int n dy (g = 1) at the bin centres ...
     G -= f["n"].sum() * h / 2  # ... from the centreline (the fit region is symmetric about it)
-    (slope, _), (d_slope, _) = _weighted_fit([G, np.ones_like(G)], f["Pxy"], e["Pxy"])
-    (kin, _), _ = _weighted_fit([G, np.ones_like(G)], f["n"] * f["Txy"], e["Pxy"])
+    (slope, _), (d_slope, _) = _fit(G, f["Pxy"], e["Pxy"], 1)
+    (kin, _), _ = _fit(G, f["n"] * f["Txy"], e["Pxy"], 1)
     share = float(np.sum(np.abs(f["Pxy_coll"])) / np.sum(np.abs(f["Pxy"])))
     return Check("poiseuille_momentum_balance", "2D channel, elastic, nu = 0.02, W = 190 d, L = 100 d, beta_w = 0 "
                  "(anchors §4.1, §4.3 P1)", f"as poiseuille_bimodality, engine stress bins = the {POISEUILLE_BINS} bins; fit "
@@ -99,7 +98,7 @@ def check_poiseuille_momentum_balance() -> Check:
 def _curvature_viscosity(beta_w: float) -> tuple[float, float, float]:
     """(eta / eta_0, its error, g*) from the bulk curvature: U = u0 - rho g y^2 / (2 eta) on the fit region."""
     y, f, e, lam, t_c, _ = _poiseuille(beta_w)
-    (u0, c2), (du0, dc2) = _weighted_fit([np.ones_like(y), y ** 2], f["Ux"], e["Ux"])
+    (c2, u0), (dc2, du0) = _fit(y ** 2, f["Ux"], e["Ux"], 1)  # U = u0 + c2 y^2
     eta = float(np.mean(f["n"])) / (2 * -c2)  # rho = n (m = 1), g = 1, n averaged over the fit region
     eta0 = 0.5 * math.sqrt(t_c / math.pi) * 1.022  # first Sonine x the higher-order factor (anchors §4.1)
     return eta / eta0, eta / eta0 * dc2 / abs(c2), lam / (2 * t_c)
