@@ -72,7 +72,7 @@ def duct(tmp_path_factory):
     d = make_run(tmp_path_factory.mktemp("plots") / "duct", geometry="duct", nu=0.1, W_d=8, L_W=2, e_n=0.9,
                  beta_w=0.5, t_end=20, frame_dt=0.5)
     ok("bin", d, "-q")
-    ok("vdf", d, "-q", "--bins", "centre")
+    ok("vdf", d, "-q", "--pick", "centre")
     ok("spectrum", d, "--at", 10)
     return d
 

@@ -382,7 +382,7 @@ def test_elastic_run_is_gaussian_within_errors(elastic_run):
 def test_cli_end_to_end(elastic_run):
     group = click.Group(commands=[vdf_command])
     runner = CliRunner()
-    result = runner.invoke(group, ["vdf", str(elastic_run), "--nbins", "4", "--bins", "all", "--width", "0.2"])
+    result = runner.invoke(group, ["vdf", str(elastic_run), "--bins", "4", "--pick", "all", "--width", "0.2"])
     assert result.exit_code == 0, result.output
     assert "window: t = 0 .. 200" in result.output and "bin1 (bin 1," in result.output
     assert "wrote vdf_bin1.csv, vdf_bin2.csv, vdf_bin3.csv, vdf_bin4.csv, vdf_moments.csv" in result.output
@@ -402,7 +402,7 @@ def test_cli_end_to_end(elastic_run):
     assert tails[0] == list(vdf.TAIL_COLUMNS) and len(tails) == 1 + 4 * 2 * 2 * 2
     summary = tomllib.loads((elastic_run / "vdf_summary.toml").read_text())
     head = summary["granpois_vdf"]
-    assert head["command"] == f"granpois vdf {elastic_run} --bins all --nbins 4 --width 0.2"
+    assert head["command"] == f"granpois vdf {elastic_run} --bins 4 --pick all --width 0.2"
     assert head["granpois_version"] and "--block 16" in head["resolved_command"]
     assert head["outputs"] == ["vdf_bin1.csv", "vdf_bin2.csv", "vdf_bin3.csv", "vdf_bin4.csv", "vdf_moments.csv",
                                "vdf_tails.csv", "vdf_summary.toml"]
@@ -411,7 +411,7 @@ def test_cli_end_to_end(elastic_run):
     assert summary["peaks"]["bin1"]["y"]["kind"] == "unimodal"
 
     # the default bins, again: replaces the earlier outputs and removes the files it does not write
-    again = runner.invoke(group, ["vdf", str(elastic_run), "--nbins", "4", "--fluct", "instant", "-q"])
+    again = runner.invoke(group, ["vdf", str(elastic_run), "--bins", "4", "--fluct", "instant", "-q"])
     assert again.exit_code == 0, again.output
     assert "replaced vdf_bin1.csv" in again.output and "window:" not in again.output
     assert sorted(p.name for p in elastic_run.glob("vdf_*")) == ["vdf_centre.csv", "vdf_moments.csv",
@@ -420,14 +420,34 @@ def test_cli_end_to_end(elastic_run):
     assert [b["names"] for b in summary["bins"]] == [["wall", "intermediate"], ["centre"]]
     assert summary["options"]["fluct"] == "instant"
 
-    for args, needle in [(["--bins", "middle"], "unknown bin"), (["--range", "0"], "--range 0"),
-                         (["--threshold", "20"], "below --range 10"), (["--nbins", "a"], "expected N or NY,NZ"),
-                         (["--nbins", "0"], "--nbins: 0 bins along y"), (["--from", "500"], "after the last frame"),
-                         (["--bins", "wall,,centre"], "an empty entry")]:
+    for args, needle in [(["--pick", "middle"], "unknown bin"), (["--range", "0"], "--range 0"),
+                         (["--threshold", "20"], "below --range 10"), (["--bins", "1,2,3"], "this box bins 1 axis"),
+                         (["--bins", "0"], "--bins: 0 bins along y"), (["--from", "500"], "after the last frame"),
+                         (["--pick", "wall,,centre"], "an empty entry"),
+                         (["--bins", "4", "--nbins", "4"], "give one")]:
         bad = runner.invoke(group, ["vdf", str(elastic_run)] + args)
         assert bad.exit_code == 2 and needle in bad.output, (args, bad.output)
     missing = runner.invoke(group, ["vdf", str(elastic_run / "nope")])
     assert missing.exit_code == 2 and "no such directory" in missing.output
+
+
+def test_the_old_option_names_still_work_and_warn(elastic_run, tmp_path):
+    """--nbins (the grid before it was --bins) and --bins with bin names (the bins to write, now --pick)
+    give the same tables as the new names, with a deprecation warning each."""
+    group = click.Group(commands=[vdf_command])
+    runner = CliRunner()
+    new, old = tmp_path / "new", tmp_path / "old"
+    r = runner.invoke(group, ["vdf", str(elastic_run), "--bins", "4", "--pick", "wall,centre", "-q", "--out", str(new)])
+    assert r.exit_code == 0 and "deprecated" not in r.output and "--pick now" not in r.output, r.output
+    r = runner.invoke(group, ["vdf", str(elastic_run), "--nbins", "4", "--bins", "wall,centre", "-q", "--out", str(old)])
+    assert r.exit_code == 0, r.output
+    assert "--nbins is deprecated: the bin grid is --bins" in r.output
+    assert "--bins wall,centre: bins to write are --pick now" in r.output
+    assert sorted(p.name for p in old.iterdir()) == sorted(p.name for p in new.iterdir())
+    for name in ("vdf_wall.csv", "vdf_centre.csv", "vdf_moments.csv"):
+        assert (old / name).read_text() == (new / name).read_text()
+    resolved = tomllib.loads((old / "vdf_summary.toml").read_text())["granpois_vdf"]["resolved_command"]
+    assert " --bins 4 " in resolved and " --pick wall,centre " in resolved and "--nbins" not in resolved
 
 
 # --- error paths and the duct ---------------------------------------------------------------------------

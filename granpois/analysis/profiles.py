@@ -666,12 +666,13 @@ def previous_bin(run_dir: Path) -> str | None:
         return ", ".join(present)
 
 
-def write(result: BinResult, command: str) -> list:
-    """Write fields.csv, energy.csv and summary.toml into the run directory (replacing an earlier
-    bin's, all three together, so they always come from one invocation); returns the paths."""
+def write(result: BinResult, command: str, out_dir: Path | None = None) -> list:
+    """Write fields.csv, energy.csv and summary.toml into out_dir (default: the run directory), replacing
+    an earlier bin's, all three together, so they always come from one invocation; returns the paths."""
     from .. import __version__
 
     r, dim = result, result.run.dim
+    out = Path(out_dir) if out_dir is not None else r.run.dir
     u = units(dim)
     head = f"# granpois bin of {r.run.dir}: {options_line(r.options, r.grid, r.window)}; see summary.toml\n"
     names = list(r.coords)
@@ -691,11 +692,11 @@ def write(result: BinResult, command: str) -> list:
         vals.append(r.fields["empty_frac"][i])
         rows.append(",".join(_fmt(v) for v in vals))
     paths = []
-    path = r.run.dir / "fields.csv"
+    path = out / "fields.csv"
     _atomic_write(path, head + unit_line + ",".join(cols) + "\n" + "\n".join(rows) + "\n")
     paths.append(path)
 
-    path = r.run.dir / "energy.csv"
+    path = out / "energy.csv"
     if r.energy is not None:
         t, E, inw = r.energy
         text = ("# granpois bin: E(t) = sum_i |v_i|^2 / (dim N) per particle (thesis eqs. 2.28, 2.34), "
@@ -707,7 +708,7 @@ def write(result: BinResult, command: str) -> list:
     _atomic_write(path, text)
     paths.append(path)
 
-    path = r.run.dir / "summary.toml"
+    path = out / "summary.toml"
     _atomic_write(path, summary_toml(r, command, __version__))
     paths.append(path)
     return paths

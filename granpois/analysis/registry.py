@@ -74,18 +74,28 @@ class Analysis:
 
     def run(self, run_dir, values: dict, command: str | None = None, report: Reporter = Reporter()) -> list[Path]:
         """Compute the analysis of `run_dir` with option values from `parse` and write its tables into the
-        run directory (`command` is recorded in them); returns the paths written. Raises ConfigError / RunDirError on bad options or run directories, other
+        run directory, or into values["out"] (created if missing; the run directory is then only read);
+        `command` is recorded in them. Returns the paths written. Raises ConfigError / RunDirError on bad options or run directories, other
         GranpoisErrors when the analysis fails."""
         run_dir = Path(run_dir)
         if command is None:
             command = shlex.join(["granpois", self.name, str(run_dir)])
         if values.get("quiet"):
             report = dataclasses.replace(report, say=_quiet)
+        out = Path(values["out"]) if values.get("out") is not None else run_dir
+        if values.get("plot") and out != run_dir:
+            raise ConfigError(f"--plot with --out {out}: figures are drawn beside the tables of a run directory; "
+                              f"draw them there, or leave --out out")
         if values.get("plot"):  # a missing matplotlib is reported before any work is done
             from ..plots import require_matplotlib
 
             require_matplotlib()
-        paths = self._run(run_dir, values, command, report)
+        if out != run_dir:
+            try:
+                out.mkdir(parents=True, exist_ok=True)
+            except OSError as exc:
+                raise ConfigError(f"--out {out}: cannot create it ({exc.strerror})") from None
+        paths = self._run(run_dir, values, command, report, out)
         if values.get("plot"):
             from .. import plots
 
@@ -121,13 +131,16 @@ _WINDOW = (
 _BLOCK = click.Option(["--block"], type=int, metavar="FRAMES",
                       help="Frames per block for the error bars (default: automatic).")
 _QUIET = click.Option(["--quiet", "-q"], is_flag=True, help="Print only warnings and errors.")
+_OUT = click.Option(["--out"], type=click.Path(file_okay=False, path_type=Path), metavar="DIR",
+                    help="Write the tables into DIR (created if missing) instead of RUN_DIR, which is then only "
+                         "read (e.g. a read-only run directory).")
 
 
 def _plot(what: str) -> click.Option:
     return click.Option(["--plot"], is_flag=True, help=f"Also draw {what} (needs granpois[plot]).")
 
 
-def _run_bin(run_dir: Path, v: dict, command: str, report: Reporter) -> list[Path]:
+def _run_bin(run_dir: Path, v: dict, command: str, report: Reporter, out: Path) -> list[Path]:
     from . import profiles
     from .binning import parse_counts
 
@@ -137,8 +150,8 @@ def _run_bin(run_dir: Path, v: dict, command: str, report: Reporter) -> list[Pat
     result = profiles.compute(run_dir, opts)
     report_window_and_bins(result, "bin", report, f"fluct {v['fluct']}, average {v['average']}, smooth {v['smooth']}",
                            "error bars")
-    previous = profiles.previous_bin(run_dir)
-    paths = profiles.write(result, command)
+    previous = profiles.previous_bin(out)
+    paths = profiles.write(result, command, out_dir=out)
     if previous:
         report.warn(f"granpois bin: replaced {previous}")
     val, err = result.whole, result.whole_err
@@ -148,7 +161,7 @@ def _run_bin(run_dir: Path, v: dict, command: str, report: Reporter) -> list[Pat
     for side in [k.split(".")[0] for k in val if k.endswith("_walls.U_w")]:
         report.say(f"walls {side[0]}: U_w = {pm(side + '.U_w')}, T_w = {pm(side + '.T_w')}, dU/dn = "
                    f"{pm(side + '.dUx_dn')}, dT/dn = {pm(side + '.dT_dn')}")
-    report.out(f"wrote {', '.join(p.name for p in paths)} in {run_dir}")
+    report.out(f"wrote {', '.join(p.name for p in paths)} in {out}")
     return paths
 
 
@@ -163,36 +176,53 @@ BIN = Analysis("bin", "summary.toml", (
                  help="Running average over N bins (eqs. 3.4, 4.7); 1 = none."),
     click.Option(["--wall-fit"], type=int, default=5, show_default=True, metavar="K",
                  help="Bins from each wall in the quadratic fit of the wall gradients dU/dy, dT/dy."),
-    _BLOCK, _QUIET, _plot("fields.png and energy.png"),
+    _BLOCK, _OUT, _QUIET, _plot("fields.png and energy.png"),
 ), _run_bin)
 
 
 # --- vdf ---------------------------------------------------------------------------------------------
-def _run_vdf(run_dir: Path, v: dict, command: str, report: Reporter) -> list[Path]:
+def _run_vdf(run_dir: Path, v: dict, command: str, report: Reporter, out: Path) -> list[Path]:
     from . import vdf as analysis
     from .binning import parse_counts
 
-    counts = parse_counts(v["nbins"], "--nbins")
-    bins = v["bins"]
-    chosen = tuple(t for t in bins.split(",")) if bins is not None else None
+    grid, pick = _vdf_spellings(v, report)
+    chosen = tuple(t for t in pick.split(",")) if pick is not None else None
     if chosen is not None and not all(t.strip() for t in chosen):
-        raise ConfigError(f"--bins {bins!r}: an empty entry in the list")
-    opts = analysis.VdfOptions(bins=chosen, nbins=counts, t_from=v["t_from"], t_to=v["t_to"], fluct=v["fluct"],
-                               block=v["block"], c_range=v["c_range"], width=v["width"], threshold=v["threshold"],
-                               min_count=v["min_count"], peak_smooth=v["peak_smooth"], peak_sigma=v["peak_sigma"])
+        raise ConfigError(f"--pick {pick!r}: an empty entry in the list")
+    opts = analysis.VdfOptions(bins=chosen, nbins=parse_counts(grid, "--bins"), t_from=v["t_from"], t_to=v["t_to"],
+                               fluct=v["fluct"], block=v["block"], c_range=v["c_range"], width=v["width"],
+                               threshold=v["threshold"], min_count=v["min_count"], peak_smooth=v["peak_smooth"],
+                               peak_sigma=v["peak_sigma"])
     r = analysis.compute(run_dir, opts)
     report_window_and_bins(r, "vdf", report, f"fluct {v['fluct']}", "moment errors")
     for c in r.chosen[:12]:
         report.say(_vdf_bin_line(r, c))
     if len(r.chosen) > 12:
         report.say(f"... and {len(r.chosen) - 12} more bins (see vdf_tails.csv, vdf_summary.toml)")
-    paths, previous = analysis.write(r, command)
+    paths, previous = analysis.write(r, command, out_dir=out)
     if previous:
         report.warn(f"granpois vdf: replaced {previous}")
     names = [p.name for p in paths]
     shown = ", ".join(names) if len(names) <= 10 else ", ".join(names[:3] + ["..."] + names[-3:])
-    report.out(f"wrote {shown} in {run_dir}")
+    report.out(f"wrote {shown} in {out}")
     return paths
+
+
+def _vdf_spellings(v: dict, report: Reporter) -> tuple:
+    """(grid, bins to write) from --bins and --pick, and from the spellings before they were renamed
+    (--nbins for the grid; --bins with bin names or `all` for the bins to write), with a warning."""
+    grid, pick = v["bins"], v["pick"]
+    if grid is not None and not all(part.strip().isdigit() for part in grid.split(",")) and pick is None:
+        report.warn(f"granpois vdf: warning: --bins {grid}: bins to write are --pick now (--bins is the grid, as in "
+                    "granpois bin); read as --pick")
+        grid, pick = None, grid
+    if v["nbins"] is not None:
+        if grid is not None:
+            raise ConfigError(f"--nbins {v['nbins']} and --bins {grid}: the grid is --bins (--nbins is its old name); "
+                              "give one")
+        report.warn("granpois vdf: warning: --nbins is deprecated: the bin grid is --bins, as in granpois bin")
+        grid = v["nbins"]
+    return grid, pick
 
 
 def _vdf_bin_line(r, c: dict) -> str:
@@ -213,12 +243,13 @@ def _vdf_bin_line(r, c: dict) -> str:
 
 
 VDF = Analysis("vdf", "vdf_summary.toml", (
-    click.Option(["--bins"], metavar="LIST|all", help="Bins to write distributions for: names (wall, "
+    click.Option(["--bins"], metavar="N|NY,NZ", help="The bin grid, as in `granpois bin`: bins across the walls "
+                 "(NY,NZ: a y-z grid in the duct); default: width between d and 2d (thesis eq. 2.22)."),
+    click.Option(["--pick"], metavar="LIST|all", help="Bins to write distributions for: names (wall, "
                  "intermediate, centre; in the duct also corner, wall-centre) and 1-based indices (I, or IY:IZ in "
                  "the duct), comma-separated, or all. Default: wall, intermediate, centre (duct: + corner, "
                  "wall-centre). Moments are written for every bin."),
-    click.Option(["--nbins"], metavar="N|NY,NZ", help="The bin grid, as `granpois bin --bins`: bins across the "
-                 "walls (NY,NZ: a y-z grid in the duct); default: width between d and 2d (thesis eq. 2.22)."),
+    click.Option(["--nbins"], metavar="N|NY,NZ", hidden=True, help="Deprecated: the old name of --bins."),
     *_WINDOW,
     click.Option(["--block"], type=int, metavar="FRAMES", help="Frames per block for the error bars (default: "
                  "automatic, as bin)."),
@@ -235,31 +266,52 @@ VDF = Analysis("vdf", "vdf_summary.toml", (
                  help="S.d. (in c) of the Gaussian kernel that smooths P before looking for peaks; 0 = none."),
     click.Option(["--peak-sigma"], type=float, default=5.0, show_default=True, metavar="S",
                  help="Bimodal if the dip between two peaks is at least S standard errors deep."),
-    _QUIET, _plot("vdf_<bin>.png and vdf_moments.png"),
+    _OUT, _QUIET, _plot("vdf_<bin>.png and vdf_moments.png"),
 ), _run_vdf)
 
 
 # --- spectrum ----------------------------------------------------------------------------------------
-def _run_spectrum(run_dir: Path, v: dict, command: str, report: Reporter) -> list[Path]:
+def _run_spectrum(run_dir: Path, v: dict, command: str, report: Reporter, out: Path) -> list[Path]:
     from .spectrum import HEURISTIC, Options, run_spectrum
 
-    options = Options(t_from=v["t_from"], t_to=v["t_to"], at=tuple(v["at"]), grid=tuple(v["grid"]),
+    t_from = v["t_from"] if v["t_from"] is not None else _steady_start(run_dir, v["t_to"], report)
+    options = Options(t_from=t_from, t_to=v["t_to"], at=tuple(v["at"]), grid=tuple(v["grid"]),
                       slices=tuple(v["slices"]), wall_span=v["wall_span"], top=v["top"],
                       peak_fraction=v["peak_fraction"], min_snr=v["min_snr"])
-    summary = run_spectrum(run_dir, options, command=command)
+    summary = run_spectrum(run_dir, options, command=command, out_dir=out)
     info = summary["spectrum"]
+    tell = _quiet if v["quiet"] else report.out
     counts = ", ".join(f"{k} {n}" for k, n in summary["label_counts"].items() if n)
-    report.out(f"spectrum: {info['frames']} frames (t = {info['first_time']:.6g} to {info['last_time']:.6g}), "
-               f"{len(summary['slices'])} slice(s); labels: {counts}")
-    report.out(f"note: {HEURISTIC}")
-    paths = [Path(run_dir) / name for name in summary["outputs"].values()] + [Path(run_dir) / "spectrum_summary.toml"]
+    tell(f"spectrum: {info['frames']} frames (t = {info['first_time']:.6g} to {info['last_time']:.6g}), "
+         f"{len(summary['slices'])} slice(s); labels: {counts}")
+    tell(f"note: {HEURISTIC}")
+    paths = [out / name for name in summary["outputs"].values()] + [out / "spectrum_summary.toml"]
     for path in paths:
         report.out(f"wrote {path}")
     return paths
 
 
+def _steady_start(run_dir: Path, t_to: float | None, report: Reporter) -> float | None:
+    """The start of the window as bin and vdf choose it without --from (the end of the transient of E(t));
+    None (every frame) when the run has fewer than two frames or no kinetic_energy observable."""
+    from .frames import open_run
+    from .profiles import BinOptions, read_energy, time_window
+
+    run = open_run(run_dir)
+    energy = read_energy(run)
+    if run.n_frames < 2 or energy is None:
+        return None
+    try:
+        _, _, window = time_window(run, BinOptions(t_to=t_to), energy)
+    except ConfigError:  # a window too short to choose in: the analysis reports it
+        return None
+    report.say(f"window: from t = {window['t_from']:.6g} ({window['chosen']}: {window['rule']})")
+    return window["t_from"]
+
+
 SPECTRUM = Analysis("spectrum", "spectrum_summary.toml", (
-    click.Option(["--from", "t_from"], type=float, help="Analyse frames with t >= this time (skip the transient)."),
+    click.Option(["--from", "t_from"], type=float, metavar="T0", help="Analyse frames with t >= T0 (default: from the "
+                 "end of the transient detected from E(t), as bin and vdf)."),
     click.Option(["--to", "t_to"], type=float, help="Analyse frames with t <= this time."),
     click.Option(["--at", "at"], type=float, multiple=True, metavar="T",
                  help="Write the density fields and full spectra of the frame nearest T to spectrum.h5 (repeatable)."),
@@ -278,7 +330,7 @@ SPECTRUM = Analysis("spectrum", "spectrum_summary.toml", (
     click.Option(["--min-snr"], type=float, default=10.0, show_default=True,
                  help="A dominant mode's power is at least this many times its shot noise (randomly placed "
                       "particles)."),
-    _plot("spectrum_labels.png and the (k1, k2) maps of the --at frames (else of the last frame)"),
+    _OUT, _QUIET, _plot("spectrum_labels.png and the (k1, k2) maps of the --at frames (else of the last frame)"),
 ), _run_spectrum)
 
 ANALYSES = {a.name: a for a in (BIN, SPECTRUM, VDF)}  # the order in which a sweep point runs them

@@ -659,11 +659,12 @@ def _summary(layout: Layout, run, options: Options, command: str, window: tuple,
     }
 
 
-def run_spectrum(run_dir, options: Options = Options(), command: str = "granpois spectrum") -> dict:
+def run_spectrum(run_dir, options: Options = Options(), command: str = "granpois spectrum", out_dir=None) -> dict:
     """Analyse a run directory and return the summary.
 
     Writes spectrum_{modes,keymodes,labels}.csv, spectrum_summary.toml (and spectrum.h5 for --at) into
-    it; raises RunDirError for an unusable run directory, ConfigError for bad options.
+    out_dir (default: the run directory); raises RunDirError for an unusable run directory, ConfigError
+    for bad options.
     """
     import h5py
     import tomli_w
@@ -676,7 +677,8 @@ def run_spectrum(run_dir, options: Options = Options(), command: str = "granpois
     layout = make_layout(run.edges, run.walls, run.geometry, options.grid, options.slices, options.wall_span)
     at = _at_frames(run.times[i0:i1], run.times, tuple(options.at))
     k = options.chunk_frames or max(1, CHUNK_BYTES // (8 * run.n * run.dim))
-    writer = _Writer(run.dir, layout, options)
+    out = Path(out_dir) if out_dir is not None else run.dir  # where the tables go
+    writer = _Writer(out, layout, options)
     counts, snapshots = {}, []
     try:
         with h5py.File(run.path, "r", locking=False) as f:
@@ -694,14 +696,14 @@ def run_spectrum(run_dir, options: Options = Options(), command: str = "granpois
                         snapshots.append(_snapshot(layout, results, j - (start - i0), j + i0, times, at[j], labels))
         outputs = {name: p.name for name, p in writer.paths.items()}
         if snapshots:
-            _write_h5(run.dir / "spectrum.h5", layout, snapshots, command)
+            _write_h5(out / "spectrum.h5", layout, snapshots, command)
             outputs["fields"] = "spectrum.h5"
         writer.commit()
     except BaseException:
         writer.abort()
         raise
     summary = _summary(layout, run, options, command, (i0, i1), counts, outputs)
-    (run.dir / "spectrum_summary.toml").write_text(tomli_w.dumps(summary))
+    (out / "spectrum_summary.toml").write_text(tomli_w.dumps(summary))
     return summary
 
 

@@ -14,7 +14,7 @@ window's frames, each streamed in chunks (frames.iter_frames), so memory does no
 
 Shapes: power sums (blocks, 5, dim, n_bins); histograms (groups, chosen, dim, hist bins); per-bin
 arrays (dim, n_bins). Bins are flat indices in BinGrid order (y slowest, z fastest); labels are 1-based
-("7", or "IY:IZ" in a y-z grid), as `--bins` takes them. Everything is vectorised with np.bincount.
+("7", or "IY:IZ" in a y-z grid), as `--pick` takes them. Everything is vectorised with np.bincount.
 
 Moments (eqs. 3.5-3.6) over the m samples (particle-frames) of a bin: sigma^2 = sum (u - <u>)^2 / (m - 1),
 skewness = sum (u - <u>)^3 / ((m - 1) sigma^3), kurtosis = sum (u - <u>)^4 / ((m - 1) sigma^4) (3 for a
@@ -59,7 +59,7 @@ class VdfOptions:
     """Options of `granpois vdf` (see the CLI help); validate() raises ConfigError on a bad one."""
 
     bins: tuple | None = None  # chosen bins: names / 1-based labels, ("all",); None: the default set
-    nbins: tuple | None = None  # the bin grid, as bin's --bins (None: eq. 2.22)
+    nbins: tuple | None = None  # the bin grid, --bins as in bin (None: eq. 2.22)
     t_from: float | None = None
     t_to: float | None = None
     fluct: str = "mean"
@@ -134,11 +134,11 @@ def _parse_index(grid: BinGrid, token: str) -> int:
     where = " x ".join(f"{n} along {a}" for n, a in zip(shape, grid.names))
     if len(parts) != len(shape):
         form = "I (1-based)" if len(shape) == 1 else "IY:IZ (1-based)"
-        raise ConfigError(f"--bins {token}: this grid ({where}) takes a bin as {form}")
+        raise ConfigError(f"--pick {token}: this grid ({where}) takes a bin as {form}")
     idx = [int(p) for p in parts]
     for i, n, a in zip(idx, shape, grid.names):
         if not 1 <= i <= n:
-            raise ConfigError(f"--bins {token}: the grid has {n} bins along {a} (1..{n})")
+            raise ConfigError(f"--pick {token}: the grid has {n} bins along {a} (1..{n})")
     return int(np.ravel_multi_index(tuple(i - 1 for i in idx), shape))
 
 
@@ -156,7 +156,7 @@ def select_bins(grid: BinGrid, spec: tuple | None, walls: bool) -> list:
     chosen, seen = [], {}
     for token in tokens:
         if token in NAMES_GRID and token not in named:
-            raise ConfigError(f"--bins {token}: only in a y-z grid (duct); this grid bins {', '.join(grid.names)} "
+            raise ConfigError(f"--pick {token}: only in a y-z grid (duct); this grid bins {', '.join(grid.names)} "
                               f"(allowed names: {', '.join(allowed)})")
         if token in named:
             flat, label = named[token], token
@@ -164,10 +164,10 @@ def select_bins(grid: BinGrid, spec: tuple | None, walls: bool) -> list:
             flat = _parse_index(grid, token)
             label = "bin" + index_label(grid, flat).replace(":", "-")
         elif token == "all":
-            raise ConfigError("--bins all: give it alone (every bin), not in a list")
+            raise ConfigError("--pick all: give it alone (every bin), not in a list")
         else:
             form = "I" if len(grid.shape) == 1 else "IY:IZ"
-            raise ConfigError(f"--bins {token!r}: unknown bin; allowed: {', '.join(allowed)}, a 1-based index "
+            raise ConfigError(f"--pick {token!r}: unknown bin; allowed: {', '.join(allowed)}, a 1-based index "
                               f"{form}, or all")
         if flat in seen:
             entry = chosen[seen[flat]]
@@ -705,7 +705,7 @@ def compute(run_dir, opts: VdfOptions = VdfOptions()) -> VdfResult:
     try:
         grid = make_grid(run.edges, run.walls, opts.nbins)
     except ValueError as exc:
-        raise ConfigError(str(exc).replace("--bins", "--nbins")) from None
+        raise ConfigError(str(exc)) from None
     chosen = select_bins(grid, opts.bins, any(run.walls))
     i0, i1, window = profiles.time_window(run, bopts, profiles.read_energy(run))
     notes, warnings = [], []
@@ -732,12 +732,12 @@ def compute(run_dir, opts: VdfOptions = VdfOptions()) -> VdfResult:
         where = f"{c['label']} (bin {c['index']}, " + ", ".join(f"{a} = {coords[a][c['flat']]:.4g}" for a in coords) + ")"
         k = int(count[c["flat"]])
         if k == 0:
-            raise ConfigError(f"bin {where} holds no particles in the window {span}: choose other --bins "
-                              "(or a coarser --nbins)")
+            raise ConfigError(f"bin {where} holds no particles in the window {span}: choose other --pick "
+                              "(or a coarser --bins)")
         if k < MIN_SAMPLES:
             raise ConfigError(f"bin {where} holds only {k} samples (particle-frames) in the window {span}; a "
-                              f"distribution needs >= {MIN_SAMPLES}: widen the window, use a coarser --nbins or "
-                              "choose other --bins")
+                              f"distribution needs >= {MIN_SAMPLES}: widen the window, use a coarser --bins or "
+                              "choose other --pick")
         if not np.all(sigma[:, c["flat"]] > 0):
             bad = ", ".join("u_" + a for a, s in zip(AXIS_NAMES, sigma[:, c["flat"]]) if not s > 0)
             raise ConfigError(f"bin {where}: {bad} is the same in every sample (sigma = 0): its distribution of "
@@ -867,7 +867,7 @@ def _moments_csv(r: VdfResult) -> str:
         cols += [k, k + "_err"]
     head = (f"# granpois vdf of {r.run.dir}: moments of u_i per bin and component (thesis eqs. 3.5-3.6); "
             f"{window_line(r)}; errors from {r.block['n_blocks']} blocks of {r.block['frames']} frames\n")
-    units = ("# units: bin [1-based index, as --bins takes it], " + ", ".join(f"{a} [d]" for a in names) +
+    units = ("# units: bin [1-based index, as --pick takes it], " + ", ".join(f"{a} [d]" for a in names) +
              ", component [x/y/z], samples [particle-frames], n_eff [effective independent samples], sigma "
              "[sqrt(g d)] = sqrt(sum (u - <u>)^2 / (m - 1)), skewness [1], kurtosis [1] (3 for a Gaussian); "
              "<name>_err = standard error (block jackknife)\n")
@@ -905,11 +905,11 @@ def resolved_command(r: VdfResult) -> str:
     parts = [f"granpois vdf {shlex.quote(str(r.run.dir))}", f"--from {r.window['t_from']:.17g}",
              f"--to {r.window['t_to']:.17g}"]
     if r.grid.axes:
-        parts.append(f"--nbins {','.join(map(str, r.grid.counts))}")
+        parts.append(f"--bins {','.join(map(str, r.grid.counts))}")
     if o.bins is not None and [t.strip().lower() for t in o.bins] == ["all"]:
-        parts.append("--bins all")
+        parts.append("--pick all")
     else:
-        parts.append("--bins " + ",".join(c["label"] if c["label"] in NAMES_GRID else c["index"] for c in r.chosen))
+        parts.append("--pick " + ",".join(c["label"] if c["label"] in NAMES_GRID else c["index"] for c in r.chosen))
     parts += [f"--fluct {o.fluct}", f"--block {r.block['frames']}", f"--range {o.c_range:g}", f"--width {o.width:g}",
               f"--threshold {o.threshold:g}", f"--min-count {o.min_count}", f"--peak-smooth {o.peak_smooth:g}",
               f"--peak-sigma {o.peak_sigma:g}"]
@@ -995,26 +995,28 @@ def previous_vdf(run_dir: Path):
         return ["vdf_summary.toml"], "vdf_summary.toml"
 
 
-def write(result: VdfResult, command: str) -> tuple:
-    """Write vdf_<bin>.csv per chosen bin, vdf_moments.csv, vdf_tails.csv and vdf_summary.toml into the run
-    directory, removing the files of an earlier vdf that this one does not write (so the directory holds
-    one invocation's outputs); returns (paths written, line describing the replaced outputs or None)."""
+def write(result: VdfResult, command: str, out_dir: Path | None = None) -> tuple:
+    """Write vdf_<bin>.csv per chosen bin, vdf_moments.csv, vdf_tails.csv and vdf_summary.toml into out_dir
+    (default: the run directory), removing the files of an earlier vdf that this one does not write (so
+    the directory holds one invocation's outputs); returns (paths written, line describing the replaced
+    outputs or None)."""
     from .. import __version__
 
     r = result
-    old, described = previous_vdf(r.run.dir)
+    out = Path(out_dir) if out_dir is not None else r.run.dir
+    old, described = previous_vdf(out)
     paths = []
     for slot, name in enumerate(bin_files(r)):
-        path = r.run.dir / name
+        path = out / name
         profiles._atomic_write(path, _bin_csv(r, slot))
         paths.append(path)
     for name, text in (("vdf_moments.csv", _moments_csv(r)), ("vdf_tails.csv", _tails_csv(r)),
                        ("vdf_summary.toml", summary_toml(r, command, __version__))):
-        path = r.run.dir / name
+        path = out / name
         profiles._atomic_write(path, text)
         paths.append(path)
     written = {p.name for p in paths}
     for name in old:
-        if name not in written and (r.run.dir / name).exists():
-            (r.run.dir / name).unlink()
+        if name not in written and (out / name).exists():
+            (out / name).unlink()
     return paths, described

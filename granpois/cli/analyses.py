@@ -38,7 +38,8 @@ def analysis_command(analysis: registry.Analysis):
 def bin_():
     """Mean fields per bin, flow rate, Knudsen number, slip and wall temperature, with error bars.
 
-    Writes fields.csv, energy.csv and summary.toml into RUN_DIR (replacing those of an earlier bin).
+    Writes fields.csv, energy.csv and summary.toml into RUN_DIR, or --out DIR (replacing those of an
+    earlier bin).
     """
 
 
@@ -47,8 +48,8 @@ def vdf():
     """Velocity distributions P(u_i/sigma_i) per bin, kurtosis and skewness, stretched-exponential tails
     and bimodality of P(u_y), with error bars (thesis §3.3, §5.2).
 
-    Writes vdf_<bin>.csv per chosen bin, vdf_moments.csv, vdf_tails.csv and vdf_summary.toml into
-    RUN_DIR (replacing those of an earlier vdf).
+    Writes vdf_<bin>.csv per chosen bin, vdf_moments.csv, vdf_tails.csv and vdf_summary.toml into RUN_DIR,
+    or --out DIR (replacing those of an earlier vdf).
     """
 
 
@@ -57,5 +58,5 @@ def spectrum():
     """Density-wave power spectra of a run: dominant modes per slice and a pattern label per frame.
 
     Writes spectrum_modes.csv, spectrum_keymodes.csv, spectrum_labels.csv and spectrum_summary.toml
-    (and spectrum.h5 with --at) into RUN_DIR. The label is a heuristic reading of the modes.
+    (and spectrum.h5 with --at) into RUN_DIR, or --out DIR. The label is a heuristic reading of the modes.
     """

@@ -43,13 +43,13 @@ def format_word(value) -> str:
     return str(value)
 
 
-def command_line(ctx: click.Context, skip: tuple[str, ...] = ()) -> str:
+def command_line(ctx: click.Context) -> str:
     """`granpois COMMAND ARG...` with the options given on the command line (defaults left out), as
-    written into an analysis' summary; parameters named in `skip` are left out too."""
+    written into an analysis' summary."""
     parts = ["granpois", ctx.info_name]
     parts += [str(ctx.params[p.name]) for p in ctx.command.params if isinstance(p, click.Argument)]
     for param in ctx.command.params:
-        if (isinstance(param, click.Argument) or param.name in skip or param.hidden
+        if (isinstance(param, click.Argument)
                 or ctx.get_parameter_source(param.name) != click.core.ParameterSource.COMMANDLINE):
             continue
         value = ctx.params[param.name]
