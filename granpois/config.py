@@ -42,7 +42,6 @@ KEYS: dict[str, tuple[type, object, str]] = {
     "g": (float, 1.0, "gravity along +x, >= 0 (0 = no driving)"),
     "t_c": (float, 1e-9, "TC-model contact duration, >= 0 (0 switches the TC model off)"),
     "seed": (int, 1, "random seed of the initial velocities and lattice-site choice, >= 0"),
-    "init": (str, "lattice", "initial condition: lattice (square/cubic lattice, Gaussian velocities at T0, zero mean momentum)"),
     "T0": (float, 1.0, "initial granular temperature, > 0"),
     "t_end": (float, 100.0, "simulation time at which the run stops, >= 0 (0 = no time limit)"),
     "collisions_per_particle": (float, 0.0, "stop after this many pair collisions per particle, >= 0 (0 = no limit)"),
@@ -73,7 +72,6 @@ class Config:
     g: float
     t_c: float
     seed: int
-    init: str
     T0: float
     t_end: float
     collisions_per_particle: float
@@ -172,7 +170,6 @@ def _check_ranges(c: dict, source: str) -> None:
             _fail(key, c[key], allowed, source)
 
     need(c["geometry"] in GEOMETRIES, "geometry", f"allowed: {', '.join(GEOMETRIES)}")
-    need(c["init"] == "lattice", "init", "allowed: lattice")
     for key in ("e_n", "e_w"):
         need(0.0 <= c[key] <= 1.0, key, "allowed range [0, 1]")
     need(-1.0 <= c["beta_w"] <= 1.0, "beta_w", "allowed range [-1, 1]")

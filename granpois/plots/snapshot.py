@@ -19,7 +19,6 @@ import numpy as np
 
 from ._common import LABEL, colorbar, figure, nearest_frames, read_csv, time_tag
 
-COLOURS = ("speed", "fluct")
 COLOUR_LABEL = {"speed": r"$|\mathbf{v}|/\sqrt{gd}$", "fluct": r"$|\mathbf{u}|/\sqrt{gd}$, $\mathbf{u} = \mathbf{v} - \mathbf{U}$"}
 
 
