@@ -1,3 +1,5 @@
+"""`python -m granpois`: the command line (granpois.cli), as the `granpois` script runs it."""
+
 from .cli import main
 
 main()

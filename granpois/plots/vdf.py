@@ -1,6 +1,8 @@
-"""Velocity distributions of `granpois vdf` (docs/VDF.md): P(c_i), c = u_i/sigma_i, per chosen bin on linear
-and log scales with the unit Gaussian and the fitted stretched-exponential tails; skewness and kurtosis
-per bin (thesis §3.3, §5.2, eqs. 3.5-3.7).
+"""Figures of `granpois vdf`'s tables (docs/VDF.md): the velocity distributions per chosen bin, and the
+skewness and kurtosis per bin (thesis §3.3, §5.2, eqs. 3.5-3.7).
+
+P(c_i), c = u_i/sigma_i, is drawn on linear and log scales with the unit Gaussian and the fitted
+stretched-exponential tails.
 
 vdf_<bin>.png per vdf_<bin>.csv: one column per velocity component, linear scale on top, log below;
 error bars are the block-jackknife errors (P_<i>_err_block, the Poisson ones if absent); the tails
