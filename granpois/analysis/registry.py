@@ -251,8 +251,7 @@ VDF = Analysis("vdf", "vdf_summary.toml", (
                  "wall-centre). Moments are written for every bin."),
     click.Option(["--nbins"], metavar="N|NY,NZ", hidden=True, help="Deprecated: the old name of --bins."),
     *_WINDOW,
-    click.Option(["--block"], type=int, metavar="FRAMES", help="Frames per block for the error bars (default: "
-                 "automatic, as bin)."),
+    _BLOCK,
     click.Option(["--range", "c_range"], type=float, default=10.0, show_default=True, metavar="C",
                  help="Histogram of c = u/sigma over [-C, C]."),
     click.Option(["--width"], type=float, default=0.1, show_default=True, metavar="DC",
@@ -310,9 +309,7 @@ def _steady_start(run_dir: Path, t_to: float | None, report: Reporter) -> float 
 
 
 SPECTRUM = Analysis("spectrum", "spectrum_summary.toml", (
-    click.Option(["--from", "t_from"], type=float, metavar="T0", help="Analyse frames with t >= T0 (default: from the "
-                 "end of the transient detected from E(t), as bin and vdf)."),
-    click.Option(["--to", "t_to"], type=float, help="Analyse frames with t <= this time."),
+    *_WINDOW[:2],  # --from, --to as bin and vdf take them
     click.Option(["--at", "at"], type=float, multiple=True, metavar="T",
                  help="Write the density fields and full spectra of the frame nearest T to spectrum.h5 (repeatable)."),
     click.Option(["--grid", "grid"], multiple=True, metavar="[PLANE=]N1,N2",
