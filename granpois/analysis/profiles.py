@@ -624,12 +624,13 @@ def _energy_csv(r: BinResult) -> str:
     return output.csv_text(comments, ["t", "E", "in_window"], ([a, b, int(c)] for a, b, c in zip(t, E, inw)))
 
 
-def write(result: BinResult, command: str) -> list:
-    """Write fields.csv, energy.csv and summary.toml into the run directory (replacing an earlier
-    bin's, all three together, so they always come from one invocation); returns the paths."""
+def write(result: BinResult, command: str, out_dir: Path | None = None) -> list:
+    """Write fields.csv, energy.csv and summary.toml into out_dir (default: the run directory),
+    replacing an earlier bin's, all three together, so they always come from one invocation; returns
+    the paths."""
     texts = {"fields.csv": _fields_csv(result), "energy.csv": _energy_csv(result),
              "summary.toml": summary_toml(result, command)}
-    return output.write_all(result.run.dir, texts)
+    return output.write_all(Path(out_dir) if out_dir is not None else result.run.dir, texts)
 
 
 def _nest(flat: dict, errs: dict) -> dict:

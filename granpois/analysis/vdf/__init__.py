@@ -14,7 +14,7 @@ window's frames, each streamed in chunks (frames.iter_frames), so memory does no
 
 Shapes: power sums (blocks, 5, dim, n_bins); histograms (groups, chosen, dim, hist bins); per-bin
 arrays (dim, n_bins). Bins are flat indices in BinGrid order (y slowest, z fastest); labels are 1-based
-("7", or "IY:IZ" in a y-z grid), as `--bins` takes them. Everything is vectorised with np.bincount.
+("7", or "IY:IZ" in a y-z grid), as `--pick` takes them. Everything is vectorised with np.bincount.
 
 Moments (eqs. 3.5-3.6) over the m samples (particle-frames) of a bin: sigma^2 = sum (u - <u>)^2 / (m - 1),
 skewness = sum (u - <u>)^3 / ((m - 1) sigma^3), kurtosis = sum (u - <u>)^4 / ((m - 1) sigma^4) (3 for a

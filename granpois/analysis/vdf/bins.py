@@ -1,5 +1,5 @@
 """Which bins `granpois vdf` analyses: named bins (wall, intermediate, centre; in a y-z grid also corner
-and wall-centre, thesis §5.2, Figs. 5.3-5.6), 1-based labels ("7", "IY:IZ") as `--bins` takes them.
+and wall-centre, thesis §5.2, Figs. 5.3-5.6), 1-based labels ("7", "IY:IZ") as `--pick` takes them.
 Bins are flat indices in BinGrid order (y slowest, z fastest)."""
 
 from __future__ import annotations
@@ -53,11 +53,11 @@ def _parse_index(grid: BinGrid, token: str) -> int:
     where = " x ".join(f"{n} along {a}" for n, a in zip(shape, grid.names))
     if len(parts) != len(shape):
         form = "I (1-based)" if len(shape) == 1 else "IY:IZ (1-based)"
-        raise ConfigError(f"--bins {token}: this grid ({where}) takes a bin as {form}")
+        raise ConfigError(f"--pick {token}: this grid ({where}) takes a bin as {form}")
     idx = [int(p) for p in parts]
     for i, n, a in zip(idx, shape, grid.names):
         if not 1 <= i <= n:
-            raise ConfigError(f"--bins {token}: the grid has {n} bins along {a} (1..{n})")
+            raise ConfigError(f"--pick {token}: the grid has {n} bins along {a} (1..{n})")
     return int(np.ravel_multi_index(tuple(i - 1 for i in idx), shape))
 
 
@@ -75,7 +75,7 @@ def select_bins(grid: BinGrid, spec: tuple | None, walls: bool) -> list:
     chosen, seen = [], {}
     for token in tokens:
         if token in NAMES_GRID and token not in named:
-            raise ConfigError(f"--bins {token}: only in a y-z grid (duct); this grid bins {', '.join(grid.names)} "
+            raise ConfigError(f"--pick {token}: only in a y-z grid (duct); this grid bins {', '.join(grid.names)} "
                               f"(allowed names: {', '.join(allowed)})")
         if token in named:
             flat, label = named[token], token
@@ -83,10 +83,10 @@ def select_bins(grid: BinGrid, spec: tuple | None, walls: bool) -> list:
             flat = _parse_index(grid, token)
             label = "bin" + index_label(grid, flat).replace(":", "-")
         elif token == "all":
-            raise ConfigError("--bins all: give it alone (every bin), not in a list")
+            raise ConfigError("--pick all: give it alone (every bin), not in a list")
         else:
             form = "I" if len(grid.shape) == 1 else "IY:IZ"
-            raise ConfigError(f"--bins {token!r}: unknown bin; allowed: {', '.join(allowed)}, a 1-based index "
+            raise ConfigError(f"--pick {token!r}: unknown bin; allowed: {', '.join(allowed)}, a 1-based index "
                               f"{form}, or all")
         if flat in seen:
             entry = chosen[seen[flat]]

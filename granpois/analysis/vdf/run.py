@@ -28,7 +28,7 @@ class VdfOptions:
     """Options of `granpois vdf` (see the CLI help); validate() raises ConfigError on a bad one."""
 
     bins: tuple | None = None  # chosen bins: names / 1-based labels, ("all",); None: the default set
-    nbins: tuple | None = None  # the bin grid, as bin's --bins (None: eq. 2.22)
+    nbins: tuple | None = None  # the bin grid, --bins as in bin (None: eq. 2.22)
     t_from: float | None = None
     t_to: float | None = None
     fluct: str = "mean"
@@ -142,10 +142,10 @@ def _not_estimable(samples: int, sigma: np.ndarray, span: str) -> str | None:
     """Why a chosen bin's distribution cannot be estimated (None if it can): no samples, fewer than
     MIN_SAMPLES, or a velocity component without spread."""
     if samples == 0:
-        return f"no particles in the window {span} (choose other --bins or a coarser --nbins)"
+        return f"no particles in the window {span} (choose other --pick or a coarser --bins)"
     if samples < MIN_SAMPLES:
         return (f"only {samples} samples (particle-frames) in the window {span}; a distribution needs >= "
-                f"{MIN_SAMPLES} (widen the window, use a coarser --nbins or choose other --bins)")
+                f"{MIN_SAMPLES} (widen the window, use a coarser --bins or choose other --pick)")
     if not np.all(sigma > 0):
         bad = ", ".join("u_" + a for a, s in zip(AXIS_NAMES, sigma) if not s > 0)
         return f"{bad} is the same in every sample (sigma = 0): its distribution of u / sigma is undefined"
@@ -165,7 +165,7 @@ def compute(run_dir, opts: VdfOptions = VdfOptions()) -> VdfResult:
         if opts.nbins is not None:
             check_resolution(grid, run.n)
     except ValueError as exc:
-        raise ConfigError(str(exc).replace("--bins", "--nbins")) from None
+        raise ConfigError(str(exc)) from None
     chosen = select_bins(grid, opts.bins, any(run.walls))
     i0, i1, window = profiles.time_window(run, bopts, profiles.read_energy(run))
     notes, warnings = [], []
@@ -180,7 +180,7 @@ def compute(run_dir, opts: VdfOptions = VdfOptions()) -> VdfResult:
         coarser = _coarser_grid(grid, acc.sums["c"].sum(axis=0), any(run.walls))
         if coarser is not None:
             notes.append(f"the default grid ({_shape(grid)}) leaves a named bin with fewer than {MIN_SAMPLES} "
-                         f"samples in the window; vdf uses {_shape(coarser)} instead (--nbins sets the grid)")
+                         f"samples in the window; vdf uses {_shape(coarser)} instead (--bins sets the grid)")
             grid = coarser
             bopts = dataclasses.replace(bopts, bins=grid.counts)
             chosen = select_bins(grid, None, any(run.walls))

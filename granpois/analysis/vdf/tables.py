@@ -68,7 +68,7 @@ def _moments_csv(r: VdfResult) -> str:
         cols += [k, k + "_err"]
     comments = [f"granpois vdf of {r.run.dir}: moments of u_i per bin and component (thesis eqs. 3.5-3.6); "
                 f"{window_line(r)}; errors from {r.block['n_blocks']} blocks of {r.block['frames']} frames",
-                "units: bin [1-based index, as --bins takes it], " + ", ".join(f"{a} [d]" for a in names) +
+                "units: bin [1-based index, as --pick takes it], " + ", ".join(f"{a} [d]" for a in names) +
                 ", component [x/y/z], samples [particle-frames], n_eff [effective independent samples], sigma "
                 "[sqrt(g d)] = sqrt(sum (u - <u>)^2 / (m - 1)), skewness [1], kurtosis [1] (3 for a Gaussian); "
                 "<name>_err = standard error (block jackknife)"]
@@ -105,11 +105,11 @@ def resolved_command(r: VdfResult) -> str:
     parts = [f"granpois vdf {shlex.quote(str(r.run.dir))}", f"--from {r.window['t_from']:.17g}",
              f"--to {r.window['t_to']:.17g}"]
     if r.grid.axes:
-        parts.append(f"--nbins {','.join(map(str, r.grid.counts))}")
+        parts.append(f"--bins {','.join(map(str, r.grid.counts))}")
     if o.bins is not None and [t.strip().lower() for t in o.bins] == ["all"]:
-        parts.append("--bins all")
+        parts.append("--pick all")
     else:
-        parts.append("--bins " + ",".join(c["label"] if c["label"] in NAMES_GRID else c["index"] for c in r.chosen))
+        parts.append("--pick " + ",".join(c["label"] if c["label"] in NAMES_GRID else c["index"] for c in r.chosen))
     parts += [f"--fluct {o.fluct}", f"--block {r.block['frames']}", f"--range {o.c_range:g}", f"--width {o.width:g}",
               f"--threshold {o.threshold:g}", f"--min-count {o.min_count}", f"--peak-smooth {o.peak_smooth:g}",
               f"--peak-sigma {o.peak_sigma:g}"]
@@ -186,13 +186,15 @@ def previous_vdf(run_dir: Path):
     return files, output.describe(files, old)
 
 
-def write(result: VdfResult, command: str) -> tuple:
-    """Write vdf_<bin>.csv per chosen bin, vdf_moments.csv, vdf_tails.csv and vdf_summary.toml into the run
-    directory, removing the files of an earlier vdf that this one does not write (so the directory holds
-    one invocation's outputs); returns (paths written, line describing the replaced outputs or None)."""
+def write(result: VdfResult, command: str, out_dir: Path | None = None) -> tuple:
+    """Write vdf_<bin>.csv per chosen bin, vdf_moments.csv, vdf_tails.csv and vdf_summary.toml into out_dir
+    (default: the run directory), removing the files of an earlier vdf there that this one does not write
+    (so the directory holds one invocation's outputs); returns (paths written, line describing the replaced
+    outputs or None)."""
     r = result
-    old, described = previous_vdf(r.run.dir)
+    out = Path(out_dir) if out_dir is not None else r.run.dir
+    old, described = previous_vdf(out)
     texts = {name: _bin_csv(r, slot) for name, slot in bin_files(r).items()}
     texts.update({"vdf_moments.csv": _moments_csv(r), "vdf_tails.csv": _tails_csv(r),
                   "vdf_summary.toml": summary_toml(r, command)})
-    return output.write_all(r.run.dir, texts, stale=old), described
+    return output.write_all(out, texts, stale=old), described

@@ -15,12 +15,8 @@ from pathlib import Path
 
 import click
 
-
-def _guarded(action):
-    """granpois.cli's error handling; it imports nothing heavy, so a finished sweep point stays cheap."""
-    from .cli import _guarded as guarded
-
-    return guarded(action)
+from ..errors import EXIT_FAILED
+from .common import guarded
 
 
 @click.command("sweep")
@@ -53,8 +49,8 @@ def sweep(config_file, out, overrides, extend, dry_run, slurm, time_limit, parti
     """
 
     def action():
-        from . import slurm as slurm_mod
-        from . import sweep as sweep_mod
+        from .. import sweep as sweep_mod
+        from ..sweep import slurm as slurm_mod
 
         spec = sweep_mod.read(config_file, list(overrides))
         sweep_dir = out or Path("runs") / config_file.stem
@@ -87,7 +83,7 @@ def sweep(config_file, out, overrides, extend, dry_run, slurm, time_limit, parti
             click.echo(f"job array: sbatch {path}", err=True)
         click.echo(f"run it: make -j2 -C {sweep_dir}   (or make -j2 sweep SWEEP={sweep_dir})")
 
-    _guarded(action)
+    guarded(action)
 
 
 @click.command("sweep-point")
@@ -101,14 +97,14 @@ def sweep_point(point_dir, retry):
     """
 
     def action():
-        from . import sweep as sweep_mod
-        from .errors import RunDirError
+        from .. import sweep as sweep_mod
+        from ..errors import RunDirError
 
         if not point_dir.is_dir():
             raise RunDirError(f"POINT_DIR {point_dir}: no such directory")
         return sweep_mod.run_point(point_dir, retry=retry)
 
-    code = _guarded(action)
+    code = guarded(action)
     sys.exit(code or 0)
 
 
@@ -117,25 +113,26 @@ def sweep_point(point_dir, retry):
 @click.option("--state", "only", multiple=True,
               type=click.Choice(["pending", "running", "checkpointed", "done", "failed"]),
               help="List only the points in this state (repeatable).")
-def status(sweep_dir, only):
-    """Each point's state: pending, running, checkpointed at t, done, or failed with its reason."""
+@click.option("--summary", is_flag=True, help="Only the summary line (done, failed with reasons, pending); exit "
+              "code 1 unless every point is done.")
+def status(sweep_dir, only, summary):
+    """Each point's state: pending, running, checkpointed at t, done, or failed with its reason; then one
+    summary line."""
 
     def action():
-        from . import sweep as sweep_mod
+        from .. import sweep as sweep_mod
 
         rows = sweep_mod.status(sweep_dir)
         width = max((len(r.name) for r in rows), default=4)
-        counts = {}
-        for r in rows:
-            counts[r.state] = counts.get(r.state, 0) + 1
+        for r in rows if not summary else ():
             if only and r.state not in only:
                 continue
             click.echo(f"p{r.index:<4} {r.name:<{width}}  {r.state:<12} {r.detail}".rstrip())
-        order = ["done", "running", "checkpointed", "pending", "failed"]
-        click.echo(f"{sweep_dir}: {len(rows)} points: "
-                   + ", ".join(f"{counts[s]} {s}" for s in order if s in counts), err=True)
+        click.echo(sweep_mod.summary_line(sweep_dir, rows), err=True)
+        return summary and any(r.state != "done" for r in rows)
 
-    _guarded(action)
+    if guarded(action):
+        sys.exit(EXIT_FAILED)
 
 
 @click.command("collect")
@@ -148,11 +145,11 @@ def collect(sweep_dir, out, columns):
     """Gather every point's summary.toml (from granpois bin) into one CSV table, one row per point."""
 
     def action():
-        from . import sweep as sweep_mod
+        from .. import sweep as sweep_mod
 
         cols = [c.strip() for c in columns.split(",") if c.strip()] if columns else None
         path, n, have = sweep_mod.collect(sweep_dir, out, cols)
         missing = f"; {n - have} without a summary yet (see `granpois status {sweep_dir}`)" if have < n else ""
         click.echo(f"wrote {path}: {n} points, {have} with summary.toml{missing}")
 
-    _guarded(action)
+    guarded(action)
