@@ -1,7 +1,7 @@
 """Kinetic theory of elastic hard disks (dim = 2) and spheres (dim = 3): contact values, mean free paths.
 
 Units d = m = 1. Every function takes the volume (area) fraction nu and works elementwise on arrays.
-Formulas: ../shared/reference/validation-anchors.md §1 (checked against its table §1.5 in the tests).
+Formulas: docs/references.md, Enskog theory (checked against tabulated values in the tests).
   - contact value g(d): Henderson (1975) for disks, (1 - 7 nu/16)/(1 - nu)^2;
     Carnahan-Starling (1969) for spheres, (1 - nu/2)/(1 - nu)^3;
   - dilute (Boltzmann) mean free path: 1/(2 sqrt 2 n d) in 2D, 1/(sqrt 2 pi n d^2) in 3D;

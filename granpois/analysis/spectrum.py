@@ -9,7 +9,7 @@ The leading modes are read from the folded spectrum (the power of (k1, k2) summe
 (k1, -k2), (-k1, k2): the power of one real Fourier mode, k1, k2 >= 0), and a pattern label per frame
 comes from the dominant modes through one rule table, `RULES`.
 
-Conventions fixed here (docs/SPECTRUM.md gives the reasons):
+Conventions fixed here (docs/spectrum.md gives the reasons):
 - Deposition: nearest cell (a particle counts in the cell holding its centre); density = count / cell
   volume (cell area in 2D, cell area x slab width in 3D), in d^-2 or d^-3.
 - Walled axes are gridded over the span particle centres can reach, [d/2, W - d/2] (wall_span
@@ -54,7 +54,7 @@ NORMALISATION = ("P = 2 X conj(X) / (N1 N2)^2 with X = FFT2(number density), X(0
                  "sum of P over all FFT cells = 2 x variance of the density over the cells; reported "
                  "powers are folded: P(k1,k2) summed over (+-k1, +-k2), k1, k2 >= 0")
 HEURISTIC = ("the pattern label is a heuristic reading of the dominant Fourier modes (rule table in "
-             "docs/SPECTRUM.md), not a measurement: check it against the density fields (--at T)")
+             "docs/spectrum.md), not a measurement: check it against the density fields (--at T)")
 
 
 # --- grids and slices ---------------------------------------------------------------------------

@@ -1,7 +1,7 @@
 """`granpois bin`, `vdf` and `spectrum RUN_DIR`: the analyses of a run directory, as commands.
 
-bin: mean fields per bin and whole-run quantities; vdf: velocity distributions per bin (docs/VDF.md);
-spectrum: density-wave power spectra and pattern labels (docs/SPECTRUM.md). Their options and what
+bin: mean fields per bin and whole-run quantities; vdf: velocity distributions per bin (docs/vdf.md);
+spectrum: density-wave power spectra and pattern labels (docs/spectrum.md). Their options and what
 they compute, write and print come from granpois.analysis.registry, as for a sweep point's analyses.
 Only click is imported at the top; numpy, h5py and the analyses load when a command runs, so that
 `granpois --help` stays instant. Errors print one line: exit code 2 for bad options or run directories,

@@ -1,4 +1,4 @@
-"""Density-wave spectra of `granpois spectrum` (docs/SPECTRUM.md): (k1, k2) maps with the dominant modes
+"""Density-wave spectra of `granpois spectrum` (docs/spectrum.md): (k1, k2) maps with the dominant modes
 marked, next to the density field they come from, and the pattern-label time series.
 
 spectrum_labels.png: the label of every frame (a heuristic reading, see the rule table) and, below,
@@ -49,7 +49,7 @@ def _draw_labels(run_dir: Path, summary: dict, out: Path) -> bool:
         top.set_ylim(-0.6, len(sp.LABELS) - 0.4)
         top.tick_params(axis="y", which="minor", left=False, right=False)
         top.set_ylabel("pattern label")
-        top.set_title("pattern label per frame (heuristic: rule table of docs/SPECTRUM.md)")
+        top.set_title("pattern label per frame (heuristic: rule table of docs/spectrum.md)")
         keys_path = run_dir / "spectrum_keymodes.csv"
         if keys_path.exists():
             keys = read_csv(keys_path)

@@ -1,4 +1,4 @@
-"""Figures of `granpois vdf`'s tables (docs/VDF.md): the velocity distributions per chosen bin, and the
+"""Figures of `granpois vdf`'s tables (docs/vdf.md): the velocity distributions per chosen bin, and the
 skewness and kurtosis per bin (thesis §3.3, §5.2, eqs. 3.5-3.7).
 
 P(c_i), c = u_i/sigma_i, is drawn on linear and log scales with the unit Gaussian and the fitted

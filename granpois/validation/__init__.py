@@ -2,8 +2,8 @@
 
 Each check runs a short simulation sized to reach its tolerance and returns a `Check` with the case,
 the run length, the measured value and its statistical error, the expected value, the tolerance and
-why it is that size. Theory and numbers: ../shared/reference/validation-anchors.md (§ numbers in the
-modules). `granpois validate` runs them and writes docs/VALIDATION.md; tests/test_validate.py runs them
+why it is that size. Theory, numbers and citations: docs/references.md (its sections are the
+"anchors §n" the checks cite). `granpois validate` runs them and writes docs/validation.md; tests/test_validate.py runs them
 too (the quick ones in `make test`, all of them with `-m validate`).
 
 Modules: `core` (Check, the registry CHECKS, the engine driven directly), `theory` (the formulas not in

@@ -3,7 +3,7 @@
 Contact values, collision frequencies, densities and mean free paths are granpois.analysis.kinetic's
 (one place for each formula); here are the homogeneous cooling state's Sonine coefficient and cooling
 rate (van Noije & Ernst), Haff's time scale and Enskog's dilute viscosity factor. Units d = m = 1;
-references: ../shared/reference/validation-anchors.md (§ numbers below).
+references: docs/references.md (the § numbers below are its sections).
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """`granpois vdf`: velocity distribution functions per bin, their moments, tails and peaks (thesis §3.3, §5.2).
 
-Methods, conventions and the rules behind every number: docs/VDF.md. In short, two passes over the
+Methods, conventions and the rules behind every number: docs/vdf.md. In short, two passes over the
 window's frames, each streamed in chunks (frames.iter_frames), so memory does not grow with the run:
 
 1. the bin pass of `granpois bin` (profiles.Accumulator: the same bins, window and fluctuation

@@ -1,6 +1,7 @@
-"""Which bins `granpois vdf` analyses: named bins (wall, intermediate, centre; in a y-z grid also corner
-and wall-centre, thesis §5.2, Figs. 5.3-5.6), 1-based labels ("7", "IY:IZ") as `--pick` takes them.
-Bins are flat indices in BinGrid order (y slowest, z fastest)."""
+"""Which bins `granpois vdf` analyses, by name or by 1-based label.
+
+Named bins: wall, intermediate, centre; in a y-z grid also corner and wall-centre (thesis §5.2,
+Figs. 5.3-5.6); 1-based labels ("7", "IY:IZ") as `--pick` takes them. Bins are flat indices in BinGrid order (y slowest, z fastest)."""
 
 from __future__ import annotations
 

@@ -90,7 +90,7 @@ def _tails_csv(r: VdfResult) -> str:
     o = r.options
     comments = [f"granpois vdf of {r.run.dir}: tails P(c) = C exp(-gamma |c|^alpha) beyond |c| = {o.threshold:g}, "
                 f"left (c < 0) and right separately, by the double-log method and by a direct Poisson fit "
-                f"(docs/VDF.md); {window_line(r)}; a tail point needs >= {o.min_count} counts",
+                f"(docs/vdf.md); {window_line(r)}; a tail point needs >= {o.min_count} counts",
                 "units: all [1] (c = u/sigma); c_from, c_to = fitted range of |c| (histogram bin edges; the direct "
                 "fit also uses the empty bins beyond c_to up to the histogram edge); points = histogram bins up to "
                 "c_to; counts = samples in them; chi2_dof = weighted chi^2 per degree of freedom; errors = how the "

@@ -1,6 +1,7 @@
-"""Tails of a velocity distribution: P(c) = C exp(-gamma |c|^alpha) beyond |c| = threshold, left and right
-separately, by the double-logarithm method and by a direct Poisson maximum-likelihood fit of the
-histogram counts, both refitted with each block group left out for their errors (docs/VDF.md)."""
+"""Tails of a velocity distribution: P(c) = C exp(-gamma |c|^alpha) beyond |c| = threshold.
+
+Left and right separately, by the double-logarithm method and by a direct Poisson maximum-likelihood fit of the
+histogram counts, both refitted with each block group left out for their errors (docs/vdf.md)."""
 
 from __future__ import annotations
 
