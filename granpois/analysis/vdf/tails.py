@@ -79,7 +79,7 @@ def _argmin(f, lo: float, hi: float, k: int) -> float | None:
     if j in (0, k - 1):
         return None
     res = minimize_scalar(lambda z: float(f(np.array([z]))[0]), bounds=(x[j - 1], x[j + 1]), method="bounded",
-                          options={"xatol": 1e-8})
+                          options={"xatol": 1e-6})
     return float(res.x)
 
 
@@ -229,7 +229,7 @@ def fit_direct(a, b, n, total: float, min_count: int, threshold: float, start: d
     bounds = ([-np.inf, -np.inf, math.log(0.02)], [np.inf, np.inf, math.log(50.0)])
     with np.errstate(over="ignore", under="ignore"):
         res = least_squares(deviance_residuals, th, jac=jacobian, bounds=bounds, method="trf", x_scale="jac",
-                            ftol=1e-12, xtol=1e-12, gtol=1e-12)
+                            ftol=1e-10, xtol=1e-10, gtol=1e-10)
     if not (res.success and np.all(np.isfinite(res.x))):
         return _not_fitted("the maximum-likelihood fit did not converge", a, b, n)
     th = res.x
