@@ -202,17 +202,24 @@ def fit_direct(a, b, n, total: float, min_count: int, threshold: float, start: d
         d = np.stack([mu, -(f * q).sum(axis=1), -(f * q * lx).sum(axis=1) * math.exp(lna)], axis=1)
         return mu, d
 
+    last = {}  # the model at the last parameters: least_squares asks for residuals and jacobian at the same
+
+    def evaluate(th):
+        """mu, d mu / d th and the signed square roots r of the Poisson deviance per bin (half their sum of
+        squares is the negative log-likelihood up to a constant)."""
+        key = tuple(th)
+        if last.get("key") != key:
+            mu, d = model(th)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                dev = 2.0 * (np.where(n > 0, n * np.log(n / mu), 0.0) - (n - mu))
+            last.update(key=key, value=(mu, d, np.sign(mu - n) * np.sqrt(np.maximum(dev, 0.0))))
+        return last["value"]
+
     def deviance_residuals(th):
-        """Signed square roots of the Poisson deviance per bin: half their sum of squares is the negative
-        log-likelihood up to a constant."""
-        mu = model(th)[0]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            dev = 2.0 * (np.where(n > 0, n * np.log(n / mu), 0.0) - (n - mu))
-        return np.sign(mu - n) * np.sqrt(np.maximum(dev, 0.0))
+        return evaluate(th)[2]
 
     def jacobian(th):
-        mu, d = model(th)
-        r = deviance_residuals(th)
+        mu, d, r = evaluate(th)
         with np.errstate(divide="ignore", invalid="ignore"):
             dr_dmu = np.where(np.abs(r) > 1e-8, (1.0 - n / mu) / r, 1.0 / np.sqrt(mu))
         return dr_dmu[:, None] * d
