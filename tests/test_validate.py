@@ -1,7 +1,7 @@
 """The validation checks of granpois.validation as tests: quick ones in `make test`, all with -m validate.
 
 Each check compares a measurement with kinetic theory or an exact identity and carries its own
-tolerance and the reason for its size (see the module and docs/VALIDATION.md).
+tolerance and the reason for its size (see the module and docs/validation.md).
 """
 
 import pytest

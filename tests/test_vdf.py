@@ -546,10 +546,11 @@ def test_empty_and_thin_bins_are_not_estimated_and_thin_tails_are_not_fitted(tmp
     r = vdf.compute(thin, vdf.VdfOptions(nbins=(4,), bins=("2",), t_from=0.0))
     assert r.chosen[0]["not_estimated"].startswith("only 80 samples (particle-frames) in the window t = 0 .. 1; "
                                                    "a distribution needs >= 100")
-    result = CliRunner().invoke(click.Group(commands=[vdf_command]), ["vdf", str(thin), "--nbins", "4", "--bins", "2",
+    result = CliRunner().invoke(click.Group(commands=[vdf_command]), ["vdf", str(thin), "--bins", "4", "--pick", "2",
                                                                         "--from", "0"])
     assert result.exit_code == 0, result.output
     assert "warning: bin bin2 (bin 2, y = 3) is not estimated: only 80 samples" in result.output
+    assert "bin2 (bin 2, 80 samples): not estimated (only 80 samples" in result.output  # not "unimodal"
     assert (thin / "vdf_tails.csv").exists() and not (thin / "vdf_bin2.csv").exists()
 
 
@@ -572,11 +573,11 @@ def test_a_short_dilute_run_gets_a_coarser_default_grid(dilute_run):
     analyses them; with the fine grid asked for, the thin named bins are not estimated (a warning each),
     the command still exits 0 and writes its tables."""
     r = vdf.compute(dilute_run, vdf.VdfOptions())
-    assert r.grid.counts[0] < 133 and any("vdf uses" in n and "--nbins" in n for n in r.notes), r.notes
+    assert r.grid.counts[0] < 133 and any("vdf uses" in n and "--bins" in n for n in r.notes), r.notes
     assert [c["label"] for c in r.chosen] == ["wall", "intermediate", "centre"]
     assert all("not_estimated" not in c and r.samples[c["flat"]] >= vdf.MIN_SAMPLES for c in r.chosen)
     group = click.Group(commands=[vdf_command])
-    result = CliRunner().invoke(group, ["vdf", str(dilute_run), "--nbins", "133"])
+    result = CliRunner().invoke(group, ["vdf", str(dilute_run), "--bins", "133"])
     assert result.exit_code == 0, result.output
     assert "is not estimated: only" in result.output and "wrote " in result.output
     rows = (dilute_run / "vdf_tails.csv").read_text().splitlines()

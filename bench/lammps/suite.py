@@ -1,6 +1,6 @@
 """The whole `make bench-lammps` measurement: restitution checks, the scenes, results, figure, docs/lammps.md.
 
-Writes bench/results/lammps.json and .csv (bench.results.save; docs/PERFORMANCE.md is not touched),
+Writes bench/results/lammps.json and .csv (bench.results.save; docs/performance.md is not touched),
 docs/lammps_speed_error.png and docs/lammps.md. Run directories go to runs/lammps/ (replaced).
 """
 

@@ -226,8 +226,10 @@ def _vdf_spellings(v: dict, report: Reporter) -> tuple:
 
 
 def _vdf_bin_line(r, c: dict) -> str:
-    """One chosen bin's skewness, kurtosis, tail exponents and modality."""
+    """One chosen bin's skewness, kurtosis, tail exponents and modality (or why it is not estimated)."""
     flat, parts = c["flat"], []
+    if "not_estimated" in c:
+        return f"{c['label']} (bin {c['index']}, {int(r.samples[flat])} samples): not estimated ({c['not_estimated']})"
     for a, comp in enumerate(r.components):
         fits = {t["side"]: t for t in r.tails if t["bin"] == c["label"] and t["component"] == comp
                 and t["method"] == "direct"}
