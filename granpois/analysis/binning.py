@@ -127,6 +127,20 @@ MIN_WIDTH = 0.25  # narrowest bin that `--bins` may ask for: d/4
 MIN_PER_BIN = 1.0  # fewest particles per bin and frame, on average, that `--bins` may ask for
 
 
+def requested_grid(run, bins: tuple | None) -> BinGrid:
+    """The grid of `--bins bins` over a run (a RunInfo; None: eq. 2.22), refused with a ConfigError
+    when it is malformed or finer than the data can fill (check_resolution)."""
+    from ..errors import ConfigError
+
+    try:
+        grid = make_grid(run.edges, run.walls, bins)
+        if bins is not None:
+            check_resolution(grid, run.n)
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
+    return grid
+
+
 def check_resolution(grid: BinGrid, n_particles: int, option: str = "--bins") -> None:
     """Refuse an asked-for grid finer than the data can fill: bins narrower than MIN_WIDTH (d/4) along a
     binned axis, or fewer than MIN_PER_BIN particles per bin per frame on average (n_particles / bins).

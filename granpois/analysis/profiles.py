@@ -35,7 +35,7 @@ import numpy as np
 from ..errors import ConfigError, RunDirError
 from ..io import STRESS_OBSERVABLE as STRESS
 from . import kinetic, output, stats
-from .binning import AXIS_NAMES, BinGrid, check_resolution, make_grid, per_frame_sums
+from .binning import AXIS_NAMES, BinGrid, per_frame_sums, requested_grid
 from .frames import RunInfo, iter_frames, open_run, read_observable
 from .stats import jackknife_se, leave_one_out, merge_blocks
 
@@ -516,12 +516,7 @@ def compute(run_dir, opts: BinOptions = BinOptions()) -> BinResult:
     """Run the bin analysis on a run directory; ConfigError for bad options or window."""
     opts.validate()
     run = run_dir if isinstance(run_dir, RunInfo) else open_run(run_dir)
-    try:
-        grid = make_grid(run.edges, run.walls, opts.bins)
-        if opts.bins is not None:
-            check_resolution(grid, run.n)
-    except ValueError as exc:
-        raise ConfigError(str(exc)) from None
+    grid = requested_grid(run, opts.bins)
     if opts.smooth > min(grid.shape):
         raise ConfigError(f"--smooth {opts.smooth}: more than the {min(grid.shape)} bins along an axis")
     energy = read_energy(run)

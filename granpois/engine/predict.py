@@ -8,7 +8,7 @@ Only the particle's own event row `ev[i]` is written; the caller updates the cal
 import math
 
 from .codes import (CROSS, EV_C2PARTNER, EV_C2PCOUNT, EV_CPARTNER, EV_CPCOUNT, EV_KIND, EV_PARTNER, EV_PCOUNT, NONE,
-                    P_G, PAIR, RESCAN, STALE, TLOC, VX, VY, VZ, WALL, X, Y, Z)
+                    P_G, PAIR, RESCAN, TLOC, VX, VY, VZ, WALL, X, Y, Z)
 from .jit import inlined, kernel, prefetch, stack_floats, stack_ints
 from .roots import linear_crossing, pair_time, parabolic_crossing, wall_time
 

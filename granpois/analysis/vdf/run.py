@@ -9,7 +9,7 @@ import numpy as np
 
 from ...errors import ConfigError
 from .. import profiles, stats
-from ..binning import AXIS_NAMES, BinGrid, check_resolution, make_grid
+from ..binning import AXIS_NAMES, BinGrid, requested_grid
 from ..frames import RunInfo, iter_frames, open_run
 from .bins import select_bins
 from .moments import FluctuationPass, density, histogram_edges, moments
@@ -160,12 +160,7 @@ def compute(run_dir, opts: VdfOptions = VdfOptions()) -> VdfResult:
     opts.validate()
     run = run_dir if isinstance(run_dir, RunInfo) else open_run(run_dir)
     bopts = opts.bin_options()
-    try:
-        grid = make_grid(run.edges, run.walls, opts.nbins)
-        if opts.nbins is not None:
-            check_resolution(grid, run.n)
-    except ValueError as exc:
-        raise ConfigError(str(exc)) from None
+    grid = requested_grid(run, opts.nbins)
     chosen = select_bins(grid, opts.bins, any(run.walls))
     i0, i1, window = profiles.time_window(run, bopts, profiles.read_energy(run))
     notes, warnings = [], []
