@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 import signal
 import time
+import weakref
 from pathlib import Path
 
 import numpy as np
@@ -21,6 +22,7 @@ from .config import load as load_config
 from .engine import codes
 from .io import STRESS_OBSERVABLE
 from .errors import EngineError, Interrupted, RunDirError  # noqa: F401 - Interrupted is part of this API
+from .io.files import atomic_write_text
 from .progress import Progress
 
 CHUNK_WALL_S = 0.25
@@ -61,10 +63,12 @@ RUN_OUTPUTS = ("run.h5", "checkpoint.h5", "checkpoint.prev.h5", "checkpoint.h5.t
 class Run:
     """A run directory and its live engine state."""
 
-    def __init__(self, run_dir: Path, config: Config, system, driver: dict):
+    def __init__(self, run_dir: Path, config: Config, system, driver: dict, lock):
         from .io import h5md
 
         self.dir = Path(run_dir)
+        self.lock = lock  # io.lock.DirLock, held: this Run is the directory's only writer
+        weakref.finalize(self, lock.release)
         self.config = config
         self.system = system
         self.driver = driver  # next_frame, next_checkpoint, sum_x0, wall_s, finished
@@ -74,29 +78,50 @@ class Run:
     # --- construction ------------------------------------------------------------------
     @classmethod
     def create(cls, config: Config, run_dir: Path, force: bool = False) -> "Run":
-        """Make a new run directory with the initial state, frame 0 and checkpoint 0."""
+        """Make a new run directory with the initial state, frame 0 and checkpoint 0.
+
+        The directory's lock (io.lock) is taken before anything in it is deleted or written and held
+        for the Run's life: RunDirError if another process holds it, or if the directory cannot be
+        written."""
         from .io import h5md
+        from .io.lock import DirLock, holder
         from .state import initial_system
 
         run_dir = Path(run_dir)
-        if run_dir.exists() and any(run_dir.iterdir()) and not force:
+        if not force and _has_outputs(run_dir):
+            busy = holder(run_dir)
+            if busy:
+                raise RunDirError(f"{run_dir}: in use by another granpois process ({busy})")
             raise RunDirError(f"{run_dir}: already exists; use --force to overwrite or `granpois resume {run_dir}`")
         system = initial_system(config)  # validates the lattice before anything is written
-        run_dir.mkdir(parents=True, exist_ok=True)
-        for pattern in RUN_OUTPUTS:  # --force: nothing of the old run may be mistaken for the new one
-            for path in run_dir.glob(pattern):
-                path.unlink()
-        (run_dir / "config.toml").write_text(config.to_toml())
-        dim = config.dim
-        h5md.create(run_dir / "run.h5", n=system.n, dim=dim, edges=config.box, walls=config.walls,
-                    observables=observable_shapes(config),
-                    parameters={"granpois_version": __version__, "seed": config.seed,
-                                "config_hash": config.hash(), "config_toml": config.to_toml(),
-                                "n_particles": system.n, "nu_realised": config.nu_realised,
-                                "geometry": config.geometry, "dim": dim})
+        try:
+            run_dir.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise RunDirError(f"{run_dir}: cannot be created ({exc.strerror or exc})") from None
+        lock = DirLock(run_dir).acquire()
+        try:
+            if not force and _has_outputs(run_dir):  # another run got here first and finished
+                raise RunDirError(f"{run_dir}: already exists; use --force to overwrite or `granpois resume {run_dir}`")
+            for pattern in RUN_OUTPUTS:  # --force: nothing of the old run may be mistaken for the new one
+                for path in run_dir.glob(pattern):
+                    path.unlink()
+            atomic_write_text(run_dir / "config.toml", config.to_toml())
+            dim = config.dim
+            h5md.create(run_dir / "run.h5", n=system.n, dim=dim, edges=config.box, walls=config.walls,
+                        observables=observable_shapes(config),
+                        parameters={"granpois_version": __version__, "seed": config.seed,
+                                    "config_hash": config.hash(), "config_toml": config.to_toml(),
+                                    "n_particles": system.n, "nu_realised": config.nu_realised,
+                                    "geometry": config.geometry, "dim": dim})
+        except OSError as exc:
+            lock.release()
+            raise RunDirError(f"{run_dir}: cannot be written ({exc.strerror or exc})") from None
+        except BaseException:
+            lock.release()
+            raise
         driver = {"next_frame": 0, "next_checkpoint": 1, "wall_s": 0.0, "finished": 0,
                   "sum_x0": float(system.unwrapped_positions_at(system.t)[:, 0].sum())}
-        run = cls(run_dir, config, system, driver)
+        run = cls(run_dir, config, system, driver, lock)
         run._write_frame(0.0)
         run.driver["next_frame"] = 1
         run._checkpoint()
@@ -107,13 +132,20 @@ class Run:
         """Load a run directory from its last checkpoint, dropping frames written after it."""
         from .io import checkpoint, h5md
 
+        from .io.lock import DirLock
+
         run_dir = Path(run_dir)
         if not (run_dir / "config.toml").exists():
             raise RunDirError(f"{run_dir}: not a run directory (no config.toml)")
-        config = load_config(run_dir / "config.toml")
-        system, driver, path = checkpoint.read(run_dir)
-        run = cls(run_dir, config, system, driver)
-        dropped = h5md.truncate_after(run_dir / "run.h5", system.t)
+        lock = DirLock(run_dir).acquire()
+        try:
+            config = load_config(run_dir / "config.toml")
+            system, driver, path = checkpoint.read(run_dir)
+            dropped = h5md.truncate_after(run_dir / "run.h5", system.t)
+        except BaseException:
+            lock.release()
+            raise
+        run = cls(run_dir, config, system, driver, lock)
         run.loaded_from = path
         run.dropped_frames = dropped
         return run
@@ -261,5 +293,16 @@ class Run:
     def extend_to(self, t_end: float) -> None:
         """Make t_end the run's new end (config.toml records it; the physics hash is unchanged)."""
         self.config = self.config.replace(t_end=float(t_end))
-        (self.dir / "config.toml").write_text(self.config.to_toml())
+        atomic_write_text(self.dir / "config.toml", self.config.to_toml())
         self.driver["finished"] = 0
+
+    def close(self) -> None:
+        """Give up the run directory's lock (a Run also does when it is garbage-collected)."""
+        self.lock.release()
+
+
+def _has_outputs(run_dir: Path) -> bool:
+    """True if run_dir holds anything but its lock file."""
+    from .io.lock import NAME
+
+    return run_dir.is_dir() and any(path.name != NAME for path in run_dir.iterdir())
