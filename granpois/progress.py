@@ -18,6 +18,13 @@ def status_line(t: float, events: int, rate: float, energy: float) -> str:
     return f"t = {t:.6g}  events = {events}  events/s = {rate:.3g}  E = {energy:.6g}"
 
 
+def append_log(path: Path, message: str) -> None:
+    """Append a time-stamped line to a run's log.txt."""
+    stamp = time.strftime("%Y-%m-%d %H:%M:%S")
+    with open(path, "a") as f:
+        f.write(f"{stamp}  {message}\n")
+
+
 class Progress:
     """Reports the driver's progress; use as a context manager."""
 
@@ -50,9 +57,7 @@ class Progress:
 
     def log(self, message: str, echo: bool = True) -> None:
         """A line for log.txt (and the terminal unless quiet)."""
-        stamp = time.strftime("%Y-%m-%d %H:%M:%S")
-        with open(self.log_path, "a") as f:
-            f.write(f"{stamp}  {message}\n")
+        append_log(self.log_path, message)
         if echo and not self.quiet:
             if self._bar is not None:
                 self._bar.console.print(message)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import signal
+import sys
 import time
 import weakref
 from pathlib import Path
@@ -23,9 +24,12 @@ from .engine import codes
 from .io import STRESS_OBSERVABLE
 from .errors import EngineError, Interrupted, RunDirError  # noqa: F401 - Interrupted is part of this API
 from .io.files import atomic_write_text
-from .progress import Progress
+from .progress import Progress, append_log
 
 CHUNK_WALL_S = 0.25
+STALL_EVENTS_MIN = 10**7  # events at one simulation time that stop a run (Stall) ...
+STALL_EVENTS_PER_N = 20  # ... or this many per particle, if more
+STALL_RATE_JUMP = 1000.0  # events per unit time up by this factor from one such window to the next: stuck
 EXIT_INTERRUPTED = 75  # EX_TEMPFAIL: "interrupted, resumable" -- run `granpois resume RUN_DIR`
 
 OBSERVABLES = {  # name: (shape given dim, dtype), as stored under /observables
@@ -74,6 +78,7 @@ class Run:
         self.driver = driver  # next_frame, next_checkpoint, sum_x0, wall_s, finished
         self._signal = None
         self._frames = h5md.FrameBuffer(self.dir / "run.h5")  # frames not yet in run.h5
+        self._t_saved = system.t  # time of the last checkpoint written or loaded (a good state)
 
     # --- construction ------------------------------------------------------------------
     @classmethod
@@ -140,13 +145,17 @@ class Run:
         lock = DirLock(run_dir).acquire()
         try:
             config = load_config(run_dir / "config.toml")
-            system, driver, path = checkpoint.read(run_dir)
-            dropped = h5md.truncate_after(run_dir / "run.h5", system.t)
+            loaded = checkpoint.load(run_dir)
+            for reason in loaded.skipped:
+                note = f"{reason}; resuming from {loaded.path.name} at t = {loaded.system.t:.6g}"
+                append_log(run_dir / "log.txt", f"warning: {note}")
+                print(f"granpois: warning: {note}", file=sys.stderr, flush=True)
+            dropped = h5md.truncate_after(run_dir / "run.h5", loaded.system.t)
         except BaseException:
             lock.release()
             raise
-        run = cls(run_dir, config, system, driver, lock)
-        run.loaded_from = path
+        run = cls(run_dir, config, loaded.system, loaded.driver, lock)
+        run.loaded_from = loaded.path
         run.dropped_frames = dropped
         return run
 
@@ -189,10 +198,31 @@ class Run:
         self._frames.flush()
 
     def _checkpoint(self) -> Path:
+        """Check the state (integrity.check), flush the frames, then write the checkpoint. A state
+        that fails stops the run (EngineError) with the last good checkpoint and run.h5 up to it kept."""
+        from .integrity import InvalidState, check
         from .io import checkpoint
 
+        try:
+            check(self.system)
+        except InvalidState as exc:
+            self._fail(str(exc))
         self.flush_frames()  # first: run.h5 must hold every frame up to the checkpoint a resume starts from
-        return checkpoint.write(self.dir, self.system, self.driver)
+        path = checkpoint.write(self.dir, self.system, self.driver, self.config.to_toml())
+        self._t_saved = self.system.t
+        return path
+
+    def _fail(self, message: str) -> None:
+        """Stop on a state that cannot be trusted: drop the frames since the last good checkpoint
+        (held and in run.h5, as a resume would) and raise EngineError saying what is kept."""
+        from .io import h5md
+
+        self._frames.frames, self._frames.nbytes = [], 0
+        h5md.truncate_after(self.dir / "run.h5", self._t_saved)
+        message += (f"; not saved: the last good checkpoint ({self.dir / 'checkpoint.h5'}, t = {self._t_saved:.6g}) "
+                    f"and run.h5 up to it are kept")
+        append_log(self.dir / "log.txt", f"error: {message}")
+        raise EngineError(message)
 
     # --- the loop ---------------------------------------------------------------------------
     def _on_signal(self, signum, frame):
@@ -231,6 +261,7 @@ class Run:
         last_wall_ckpt = time.monotonic()
         start_wall = time.monotonic() - drv["wall_s"]
         reason = "t_end"
+        stall = Stall(s.n, s.t, int(s.counts[codes.C_EVENTS]))
         try:
             with Progress(self.dir / "log.txt", s.t, t_end if math.isfinite(t_end) else 0.0, quiet) as progress:
                 frame = "co-moving frame" if s.params[codes.P_FRAME_EVERY] > 0 else "lab frame"
@@ -247,6 +278,9 @@ class Run:
                     if status >= 10:
                         progress.log(f"engine error: {codes.STATUS_NAMES.get(status)}")
                         self._raise_engine_error(status)
+                    if stall.stuck(s.t, int(s.counts[codes.C_EVENTS])):
+                        progress.log(f"engine error: {stall.message()}")
+                        self._fail(stall.message())
                     if status == codes.ST_REACHED:
                         if t_stop == t_frame:
                             self._write_frame(t_stop)
@@ -299,6 +333,43 @@ class Run:
     def close(self) -> None:
         """Give up the run directory's lock (a Run also does when it is garbage-collected)."""
         self.lock.release()
+
+
+class Stall:
+    """The driver's guard against simulated time that stops advancing, whatever stopped it (the
+    kernels' collapse guard catches one particle's collisions bunching up; this catches the whole
+    run's time). Events are counted in windows of stall_events(n): a window in which t did not
+    advance at all, or advanced STALL_RATE_JUMP times slower per event than in the window before,
+    is `stuck` (no physical change of a run's event rate is that sudden)."""
+
+    def __init__(self, n: int, t: float, events: int):
+        self.limit = stall_events(n)
+        # the window's start; events per unit time before it (the run's mean so far, at first)
+        self.t, self.events, self.rate = t, events, events / t if t > 0 else math.nan
+        self.why = ""
+
+    def stuck(self, t: float, events: int) -> bool:
+        done = events - self.events
+        if done < self.limit:
+            return False
+        dt = t - self.t
+        rate = done / dt if dt > 0 else math.inf
+        if not dt > 0:
+            self.why = f"simulation time stuck at t = {t:.12g} for {done} events"
+        elif rate > STALL_RATE_JUMP * self.rate:
+            self.why = (f"simulation time nearly stuck at t = {t:.12g}: {done} events advanced it by {dt:.3g} "
+                        f"({rate:.3g} events per unit time, {self.rate:.3g} before)")
+        self.t, self.events, self.rate = t, events, rate
+        return bool(self.why)
+
+    def message(self) -> str:
+        return self.why + (": the state cannot advance (non-finite or inconsistent values, or a collapse the "
+                           "TC model does not catch)")
+
+
+def stall_events(n: int) -> int:
+    """Events without t advancing that stop a run: STALL_EVENTS_MIN, or STALL_EVENTS_PER_N per particle."""
+    return max(STALL_EVENTS_MIN, STALL_EVENTS_PER_N * n)
 
 
 def _has_outputs(run_dir: Path) -> bool:

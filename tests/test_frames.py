@@ -90,11 +90,11 @@ def test_run_h5_holds_every_frame_up_to_each_checkpoint(tmp_path, monkeypatch, n
     seen = []
     real_write = checkpoint.write
 
-    def write(run_dir, system, driver):
+    def write(run_dir, system, driver, *config_toml):
         with h5py.File(run_dir / "run.h5", "r", locking=False) as f:
             times = f["particles/all/position/time"][()]
         seen.append((system.t, driver["next_frame"], times))
-        return real_write(run_dir, system, driver)
+        return real_write(run_dir, system, driver, *config_toml)
 
     monkeypatch.setattr(checkpoint, "write", write)
     Run.create(from_dict(KEYS), tmp_path / "run").advance(quiet=True)

@@ -7,6 +7,7 @@ Shapes: a chunk's position and velocity are (k, N, dim) float64, times (k,).
 
 run.h5 is opened read-only without HDF5 file locking, so a run that is still writing is readable;
 the frame being appended at that moment (datasets resized but not yet written) is left out.
+A dataset that fails its checksum (io/checksums.py) is a RunDirError naming it and the frames hit.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ import h5py
 import numpy as np
 
 from ..errors import RunDirError
+from ..io.checksums import damaged_rows, describe
 
 CHUNK_BYTES = 32 * 2**20  # positions + velocities per chunk
 
@@ -85,13 +87,13 @@ def open_run(run_dir) -> RunInfo:
             raise RunDirError(str(exc)) from None
         box = f["particles/all/box"]
         dim = int(box.attrs["dimension"])
-        edges = np.asarray(box["edges"][()], dtype=np.float64)
+        edges = np.asarray(_read(box["edges"], 0, len(box["edges"]), frames=False), dtype=np.float64)
         walls = tuple(b.decode() if isinstance(b, bytes) else str(b) for b in box.attrs["boundary"])
         walls = tuple(b == "none" for b in walls)
         params = {k: (v.item() if hasattr(v, "item") else v) for k, v in f["parameters"].attrs.items()}
         series = ["particles/all/position", "particles/all/velocity"] + [f"observables/{name}" for name in f["observables"]]
         k = _complete_frames(f, series)
-        times = f["particles/all/position/time"][:k]
+        times = _read(f["particles/all/position/time"], 0, k)
         n = int(f["particles/all/position/value"].shape[1])
     if (run_dir / "config.toml").exists():
         config = load(run_dir / "config.toml")
@@ -127,8 +129,9 @@ def iter_frames(run: RunInfo, i0: int, i1: int, *, chunk_frames: int | None = No
         obs = {name: f["observables"][name]["value"] for name in observables if name in f["observables"]}
         for start in range(i0, i1, k):
             stop = min(start + k, i1)
-            yield FrameChunk(start, run.times[start:stop], pos[start:stop], vel[start:stop],
-                             {name: ds[start:stop] for name, ds in obs.items()})
+            yield FrameChunk(start, run.times[start:stop], _read(pos, start, stop, run.times),
+                             _read(vel, start, stop, run.times), {name: _read(ds, start, stop, run.times)
+                                                                  for name, ds in obs.items()})
 
 
 def read_observable(run: RunInfo, name: str, i0: int = 0, i1: int | None = None):
@@ -138,4 +141,33 @@ def read_observable(run: RunInfo, name: str, i0: int = 0, i1: int | None = None)
         if group is None:
             return None
         i1 = min(run.n_frames if i1 is None else i1, group["value"].shape[0], group["time"].shape[0])
-        return group["time"][i0:i1], group["value"][i0:i1]
+        return _read(group["time"], i0, i1, run.times), _read(group["value"], i0, i1, run.times)
+
+
+def _read(dataset, i0: int, i1: int, times=None, frames: bool = True) -> np.ndarray:
+    """dataset[i0:i1] (rows: frames); RunDirError naming the dataset and the frames (and their times,
+    if given) it cannot return, e.g. for a checksum mismatch."""
+    try:
+        return dataset[i0:i1]
+    except OSError as exc:
+        what = f"{dataset.file.filename}: {describe(exc)} in {dataset.name.lstrip('/')}"
+        if not frames:
+            raise RunDirError(what) from None
+        spans = _spans(damaged_rows(dataset, i0, i1))
+        hit = ", ".join(f"{a}" if a == b else f"{a}-{b}" for a, b in spans)
+        if times is not None and spans:
+            hit += " (t = " + ", ".join(f"{times[a]:.6g}" if a == b else f"{times[a]:.6g}..{times[b]:.6g}"
+                                        for a, b in spans if b < len(times)) + ")"
+        raise RunDirError(f"{what}, frames {hit}: damaged on disk; analyse a window without them (--from/--to) "
+                          f"or run that range again") from None
+
+
+def _spans(indices) -> list[tuple[int, int]]:
+    """Runs of consecutive sorted integers as (first, last)."""
+    spans = []
+    for i in indices:
+        if spans and i == spans[-1][1] + 1:
+            spans[-1] = (spans[-1][0], i)
+        else:
+            spans.append((i, i))
+    return spans

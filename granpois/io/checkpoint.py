@@ -2,10 +2,13 @@
 
 Write goes to checkpoint.h5.tmp (fsync'd), the current checkpoint becomes checkpoint.prev.h5, then
 the temporary file is renamed into place: a crash at any moment leaves a complete checkpoint.
+Every dataset is checksummed (schema >= 5); `load` skips a checkpoint that fails its checksums or
+the state check (integrity.py) for the previous one and says why.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from pathlib import Path
 
@@ -15,19 +18,23 @@ import numpy as np
 from .. import __version__
 from ..engine import codes
 from ..errors import RunDirError
+from ..integrity import InvalidState, check
 from ..state import ARRAYS, CALENDAR, System, pack
+from .checksums import FILTERS, DamagedData, read as read_dataset
 
 SCHEMA = "granpois-checkpoint"
-# 2: the co-moving frame (acc, counts, params grew); 3: pair runner-ups; 4: the bucket calendar.
+# 2: the co-moving frame (acc, counts, params grew); 3: pair runner-ups; 4: the bucket calendar;
+# 5: every dataset checksummed (fletcher32, io/checksums.py), the run's config.toml as an attribute.
 # Older ones are upgraded on read.
-SCHEMA_VERSION = 4
+SCHEMA_VERSION = 5
 V3_CALENDAR = ("heap_key", "heap_id", "heap_pos")
 NAME = "checkpoint.h5"
 PREV = "checkpoint.prev.h5"
 
 
-def write(run_dir: Path, system: System, driver: dict) -> Path:
-    """Atomically replace run_dir/checkpoint.h5 with the current state; returns its path."""
+def write(run_dir: Path, system: System, driver: dict, config_toml: str = "") -> Path:
+    """Atomically replace run_dir/checkpoint.h5 with the current state (and the run's config TOML,
+    which resume compares with config.toml); returns its path."""
     final = run_dir / NAME
     tmp = run_dir / (NAME + ".tmp")
     with h5py.File(tmp, "w") as f:
@@ -35,9 +42,10 @@ def write(run_dir: Path, system: System, driver: dict) -> Path:
         f.attrs["schema_version"] = SCHEMA_VERSION
         f.attrs["granpois_version"] = __version__
         f.attrs["dim"] = system.dim
+        f.attrs["config_toml"] = config_toml
         state = f.create_group("state")
-        for name, array in system.arrays().items():
-            state.create_dataset(name, data=array)
+        for name, array in system.arrays().items():  # chunked by h5py (the filter needs chunks)
+            state.create_dataset(name, data=array, **FILTERS)
         drv = f.create_group("driver")
         for key, value in driver.items():
             drv.attrs[key] = value
@@ -84,13 +92,13 @@ def _upgrade_v3(arrays: dict) -> None:
     arrays.update(calendar)
 
 
-def _read_one(path: Path) -> tuple[System, dict]:
+def _read_one(path: Path) -> tuple[System, dict, str]:
     with h5py.File(path, "r") as f:
         if f.attrs.get("schema") != SCHEMA:
             raise RunDirError(f"{path}: not a granpois checkpoint")
         version = int(f.attrs.get("schema_version", 1))
         names = ARRAYS if version >= 4 else [n for n in ARRAYS if n not in CALENDAR] + list(V3_CALENDAR)
-        arrays = {name: f["state"][name][()] for name in names}
+        arrays = {name: read_dataset(f["state"][name]) for name in names}
         if version < 2:
             _upgrade_v1(arrays)
         if version < 3:
@@ -100,21 +108,48 @@ def _read_one(path: Path) -> tuple[System, dict]:
         driver = {key: (value.item() if isinstance(value, np.generic) else value)
                   for key, value in f["driver"].attrs.items()}
         dim = int(f.attrs["dim"])
+        config_toml = str(f.attrs.get("config_toml", ""))
     pack(arrays)  # here, not in System: the dict holds the only references, so the peak is one copy
-    return System(dim=dim, **arrays), driver
+    return System(dim=dim, **arrays), driver, config_toml
 
 
-def read(run_dir: Path) -> tuple[System, dict, Path]:
-    """Load the newest readable checkpoint (falling back to checkpoint.prev.h5)."""
-    errors = []
+@dataclasses.dataclass
+class Loaded:
+    """A checkpoint read back: the state, the driver's counters, the file, the run's config TOML it
+    was written with ("" before schema 5), and why newer checkpoints were passed over."""
+
+    system: System
+    driver: dict
+    path: Path
+    config_toml: str
+    skipped: list  # "checkpoint.h5: checksum mismatch in state/P", ...
+
+
+def _why(exc: Exception) -> str:
+    if isinstance(exc, DamagedData):
+        return f"{exc.what} in {exc.dataset}"
+    return str(exc)
+
+
+def load(run_dir: Path) -> Loaded:
+    """The newest checkpoint that reads (checksums included) and passes integrity.check: checkpoint.h5,
+    else checkpoint.prev.h5. RunDirError naming every reason if neither does."""
+    skipped = []
     for name in (NAME, PREV):
         path = run_dir / name
         if not path.exists():
             continue
         try:
-            system, driver = _read_one(path)
-            return system, driver, path
-        except (OSError, KeyError) as exc:
-            errors.append(f"{path.name}: {exc}")
-    detail = "; ".join(errors) if errors else "no checkpoint.h5"
+            system, driver, config_toml = _read_one(path)
+            check(system)
+            return Loaded(system, driver, path, config_toml, skipped)
+        except (OSError, KeyError, InvalidState) as exc:
+            skipped.append(f"{path.name}: {_why(exc)}")
+    detail = "; ".join(skipped) if skipped else "no checkpoint.h5"
     raise RunDirError(f"{run_dir}: no readable checkpoint ({detail})")
+
+
+def read(run_dir: Path) -> tuple[System, dict, Path]:
+    """(system, driver, path) of `load(run_dir)`."""
+    loaded = load(run_dir)
+    return loaded.system, loaded.driver, loaded.path

@@ -22,9 +22,11 @@ import h5py
 import numpy as np
 
 from .. import __version__
+from .checksums import FILTERS, read
 
 SCHEMA = "granpois-run"
-SCHEMA_VERSION = 1
+# 2: every dataset checksummed (fletcher32; io/checksums.py). Version 1 files read as before.
+SCHEMA_VERSION = 2
 PARTICLE_GROUPS = ("position", "velocity", "image")
 FLUSH_BYTES = 32 * 2**20  # frames held in memory at most (a frame of N = 123759 spheres is 7.1 MiB)
 FLUSH_AGE_S = 5.0  # wall seconds a frame waits at most, so a reader of a live run.h5 sees it soon
@@ -33,10 +35,10 @@ FLUSH_AGE_S = 5.0  # wall seconds a frame waits at most, so a reader of a live r
 def _series(parent: h5py.Group, name: str, shape: tuple, dtype) -> None:
     """An H5MD time-dependent element: step, time and value, all growing along the first axis."""
     group = parent.create_group(name)
-    group.create_dataset("step", shape=(0,), maxshape=(None,), dtype=np.int64, chunks=(1024,))
-    group.create_dataset("time", shape=(0,), maxshape=(None,), dtype=np.float64, chunks=(1024,))
+    group.create_dataset("step", shape=(0,), maxshape=(None,), dtype=np.int64, chunks=(1024,), **FILTERS)
+    group.create_dataset("time", shape=(0,), maxshape=(None,), dtype=np.float64, chunks=(1024,), **FILTERS)
     chunks = (1,) + shape if shape and int(np.prod(shape)) > 64 else (256,) + shape
-    group.create_dataset("value", shape=(0,) + shape, maxshape=(None,) + shape, dtype=dtype, chunks=chunks)
+    group.create_dataset("value", shape=(0,) + shape, maxshape=(None,) + shape, dtype=dtype, chunks=chunks, **FILTERS)
 
 
 def create(path: Path, *, n: int, dim: int, edges, walls, observables: dict, parameters: dict) -> None:
@@ -53,7 +55,7 @@ def create(path: Path, *, n: int, dim: int, edges, walls, observables: dict, par
         box = part.create_group("box")
         box.attrs["dimension"] = dim
         box.attrs["boundary"] = np.array(["none" if w else "periodic" for w in walls], dtype="S8")
-        box.create_dataset("edges", data=np.asarray(edges, dtype=np.float64))
+        box.create_dataset("edges", data=np.asarray(edges, dtype=np.float64), **FILTERS)
         _series(part, "position", (n, dim), np.float64)
         _series(part, "velocity", (n, dim), np.float64)
         _series(part, "image", (n, dim), np.int32)
@@ -128,7 +130,7 @@ def _complete_samples(group: h5py.Group, time: float) -> int:
     """How many of the element's samples are complete and not later than `time`: the leading run of
     increasing times up to `time`, within the length of each of its datasets. A run killed during a
     flush may leave a dataset resized but not yet written (its tail zero-filled, so times fall back)."""
-    times = group["time"][()]
+    times = read(group["time"])
     later = np.flatnonzero((times > time) | (np.diff(times, prepend=-np.inf) <= 0))
     keep = int(later[0]) if len(later) else len(times)
     return min(keep, group["step"].shape[0], group["value"].shape[0])
