@@ -11,6 +11,7 @@ Keys are flat (sweeps and `--set` address them by name). Every key, its default 
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import hashlib
 import math
 from pathlib import Path
@@ -22,7 +23,7 @@ except ModuleNotFoundError:  # pragma: no cover - Python 3.10
 
 from .errors import ConfigError
 
-RUN_CONTROL = ("t_end", "collisions_per_particle", "frame_dt", "checkpoint_dt", "checkpoint_wall_s")
+RUN_CONTROL = ("t_end", "collisions_per_particle", "frame_dt", "checkpoint_dt", "checkpoint_wall_s", "max_memory_gb")
 GEOMETRIES = ("channel", "plates", "duct", "periodic")
 FRAMES = ("auto", "comoving", "lab")
 NATURAL_DIM = {"channel": 2, "plates": 3, "duct": 3}
@@ -53,6 +54,7 @@ KEYS: dict[str, tuple[type, object, str]] = {
     "cell_aspect": (float, 0.0, "stream-wise cell side / cell_size, >= 1 (0 = 3 in 2D and 2 in 3D with walls, g > 0 and reference_frame = lab, else 1)"),
     "reference_frame": (str, "auto", "the frame the engine simulates in: comoving (follows the mean stream-wise flow, re-boosted as it accelerates), lab, or auto (comoving with walls and g > 0)"),
     "stress_bins": (int, 0, "bins across the channel (y) in which the engine sums the collisional stress, >= 0 (0 = off); needs walls in y"),
+    "max_memory_gb": (float, 0.0, "refuse to start a run whose estimated memory exceeds this many GB, >= 0 (0 = the machine's memory)"),
 }
 
 
@@ -84,6 +86,7 @@ class Config:
     cell_aspect: float
     reference_frame: str
     stress_bins: int
+    max_memory_gb: float
 
     # --- derived geometry -------------------------------------------------
     @property
@@ -164,12 +167,13 @@ def _coerce(key: str, value, source: str):
     return value
 
 
-def _check_ranges(c: dict, source: str) -> None:
-    """Range checks that name the key; geometry-dependent ones included."""
+def _check_ranges(c: dict, source) -> None:
+    """Range checks that name the key (and where its value came from: source(key)); geometry-dependent
+    ones included."""
 
     def need(ok: bool, key: str, allowed: str) -> None:
         if not ok:
-            _fail(key, c[key], allowed, source)
+            _fail(key, c[key], allowed, source(key))
 
     need(c["geometry"] in GEOMETRIES, "geometry", f"allowed: {', '.join(GEOMETRIES)}")
     need(c["init"] == "lattice", "init", "allowed: lattice")
@@ -186,13 +190,14 @@ def _check_ranges(c: dict, source: str) -> None:
     need(c["t_end"] >= 0.0, "t_end", "must be >= 0")
     need(c["collisions_per_particle"] >= 0.0, "collisions_per_particle", "must be >= 0")
     if c["t_end"] == 0.0 and c["collisions_per_particle"] == 0.0:
-        _fail("t_end", 0.0, "set t_end > 0 or collisions_per_particle > 0 (the run needs an end)", source)
+        _fail("t_end", 0.0, "set t_end > 0 or collisions_per_particle > 0 (the run needs an end)", source("t_end"))
     for key in ("frame_dt", "checkpoint_dt", "checkpoint_wall_s"):
         need(c[key] > 0.0, key, "must be > 0")
     need(c["cell_size"] == 0.0 or c["cell_size"] >= 1.0, "cell_size", "must be 0 (auto) or >= 1 (d)")
     need(c["cell_aspect"] == 0.0 or c["cell_aspect"] >= 1.0, "cell_aspect", "must be 0 (auto) or >= 1")
     need(c["reference_frame"] in FRAMES, "reference_frame", f"allowed: {', '.join(FRAMES)}")
     need(c["stress_bins"] >= 0, "stress_bins", "must be >= 0 (0 = off)")
+    need(c["max_memory_gb"] >= 0, "max_memory_gb", "must be >= 0 (0 = the machine's memory)")
     need(c["stress_bins"] == 0 or c["geometry"] != "periodic", "stress_bins",
          "needs walls in y (geometry channel, plates or duct); use 0 for periodic")
     _check_dim_and_sizes(c, need)
@@ -225,15 +230,23 @@ def _check_dim_and_sizes(c: dict, need) -> None:
             need(c["D_W"] > 0 and depth >= 3.0, "D_W", f"D = D_W*W must be >= 3 d (3 cells), W = {c['W_d']}")
 
 
-def from_dict(raw: dict, source: str = "config") -> Config:
-    """Validate a flat dict of keys (missing keys take their defaults)."""
+def from_dict(raw: dict, source: str = "config", key_sources: dict | None = None) -> Config:
+    """Validate a flat dict of keys (missing keys take their defaults). Errors name `source`, or
+    key_sources[key] for the keys given there (`--set`)."""
+    where = lambda key: (key_sources or {}).get(key, source)  # noqa: E731
     unknown = sorted(set(raw) - set(KEYS))
     if unknown:
-        key = unknown[0]
-        raise ConfigError(f"{source}: unknown key {key!r}; allowed keys: {', '.join(KEYS)}")
-    c = {key: _coerce(key, raw[key], source) if key in raw else default for key, (_, default, _) in KEYS.items()}
-    _check_ranges(c, source)
+        raise ConfigError(f"{where(unknown[0])}: {unknown_key(unknown[0])}")
+    c = {key: _coerce(key, raw[key], where(key)) if key in raw else default for key, (_, default, _) in KEYS.items()}
+    _check_ranges(c, where)
     return Config(**c)
+
+
+def unknown_key(key: str) -> str:
+    """'unknown key 'e_nn' (did you mean 'e_n'?); allowed keys: ...'"""
+    close = difflib.get_close_matches(key, KEYS, n=1)
+    hint = f" (did you mean {close[0]!r}?)" if close else ""
+    return f"unknown key {key!r}{hint}; allowed keys: {', '.join(KEYS)}"
 
 
 def parse_override(text: str) -> tuple[str, object]:
@@ -242,7 +255,7 @@ def parse_override(text: str) -> tuple[str, object]:
         raise ConfigError(f"--set {text!r}: expected key=value")
     key, value = (part.strip() for part in text.split("=", 1))
     if key not in KEYS:
-        raise ConfigError(f"--set: unknown key {key!r}; allowed keys: {', '.join(KEYS)}")
+        raise ConfigError(f"--set: {unknown_key(key)}")
     try:
         return key, tomllib.loads(f"v = {value}")["v"]
     except tomllib.TOMLDecodeError:
@@ -252,9 +265,13 @@ def parse_override(text: str) -> tuple[str, object]:
 def read_toml(path: Path) -> dict:
     """The raw TOML of a config file; a missing or malformed file is a ConfigError naming it."""
     try:
-        return tomllib.loads(Path(path).read_text())
+        return tomllib.loads(Path(path).read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise ConfigError(f"{path}: no such config file") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{path}: not a TOML config (not UTF-8 text: byte {exc.start})") from None
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot be read ({exc.strerror or exc})") from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: not valid TOML: {exc}") from None
 
@@ -263,12 +280,14 @@ def load(path: str | Path, overrides: list[str] = ()) -> Config:
     """Read a TOML config file, apply `--set` overrides, validate."""
     path = Path(path)
     raw = read_toml(path)
-    if isinstance(raw.get("sweep"), dict):  # a sweep config: `granpois sweep` expands [sweep]; a run is its base point
-        del raw["sweep"]
+    if "sweep" in raw:
+        raise ConfigError(f"{path}: this is a sweep config: granpois sweep {path}")
     nested = [k for k, v in raw.items() if isinstance(v, dict)]
     if nested:
         raise ConfigError(f"{path}: table [{nested[0]}] not allowed; keys are flat (e.g. e_n = 0.9)")
+    key_sources = {}
     for text in overrides:
         key, value = parse_override(text)
         raw[key] = value
-    return from_dict(raw, source=str(path))
+        key_sources[key] = "--set"
+    return from_dict(raw, source=str(path), key_sources=key_sources)

@@ -22,11 +22,15 @@ from .config import Config
 from .config import load as load_config
 from .engine import codes
 from .io import STRESS_OBSERVABLE
-from .errors import EngineError, Interrupted, RunDirError  # noqa: F401 - Interrupted is part of this API
+from .errors import ConfigError, EngineError, Interrupted, RunDirError  # noqa: F401 - Interrupted is part of this API
 from .io.files import atomic_write_text
 from .progress import Progress, append_log
+from .resources import estimate, refuse_or_warn
 
 CHUNK_WALL_S = 0.25
+# config keys a resume may find changed in config.toml: the run's end (`resume --until`, a sweep's
+# --extend) and limits; any other change would continue the run as another one (or off its frame grid)
+RESUME_MAY_CHANGE = ("t_end", "collisions_per_particle", "checkpoint_wall_s", "max_memory_gb")
 STALL_EVENTS_MIN = 10**7  # events at one simulation time that stop a run (Stall) ...
 STALL_EVENTS_PER_N = 20  # ... or this many per particle, if more
 STALL_RATE_JUMP = 1000.0  # events per unit time up by this factor from one such window to the next: stuck
@@ -93,6 +97,7 @@ class Run:
         from .state import initial_system
 
         run_dir = Path(run_dir)
+        _, warnings = refuse_or_warn(config, run_dir, observable_shapes(config))  # before allocating
         if not force and _has_outputs(run_dir):
             busy = holder(run_dir)
             if busy:
@@ -127,6 +132,7 @@ class Run:
         driver = {"next_frame": 0, "next_checkpoint": 1, "wall_s": 0.0, "finished": 0,
                   "sum_x0": float(system.unwrapped_positions_at(system.t)[:, 0].sum())}
         run = cls(run_dir, config, system, driver, lock)
+        run.warn(warnings)
         run._write_frame(0.0)
         run.driver["next_frame"] = 1
         run._checkpoint()
@@ -145,19 +151,23 @@ class Run:
         lock = DirLock(run_dir).acquire()
         try:
             config = load_config(run_dir / "config.toml")
+            _, warnings = refuse_or_warn(config, run_dir, observable_shapes(config))
             loaded = checkpoint.load(run_dir)
-            for reason in loaded.skipped:
-                note = f"{reason}; resuming from {loaded.path.name} at t = {loaded.system.t:.6g}"
-                append_log(run_dir / "log.txt", f"warning: {note}")
-                print(f"granpois: warning: {note}", file=sys.stderr, flush=True)
+            _refuse_edited_config(run_dir, config, loaded.config_toml)
+            _warn(run_dir, [f"{reason}; resuming from {loaded.path.name} at t = {loaded.system.t:.6g}"
+                            for reason in loaded.skipped])
             dropped = h5md.truncate_after(run_dir / "run.h5", loaded.system.t)
         except BaseException:
             lock.release()
             raise
         run = cls(run_dir, config, loaded.system, loaded.driver, lock)
+        run.warn(warnings)
         run.loaded_from = loaded.path
         run.dropped_frames = dropped
         return run
+
+    def warn(self, warnings: list[str]) -> None:
+        _warn(self.dir, warnings)
 
     # --- output ---------------------------------------------------------------------------
     def observables(self, t: float, projected: tuple | None = None) -> dict:
@@ -266,7 +276,8 @@ class Run:
             with Progress(self.dir / "log.txt", s.t, t_end if math.isfinite(t_end) else 0.0, quiet) as progress:
                 frame = "co-moving frame" if s.params[codes.P_FRAME_EVERY] > 0 else "lab frame"
                 progress.log(f"granpois {__version__}: {cfg.geometry} N = {s.n}, t = {s.t:.6g} -> "
-                             f"{t_end:.6g}, {frame}, config hash {cfg.hash()}", echo=not quiet)
+                             f"{t_end:.6g}, {frame}, config hash {cfg.hash()}; "
+                             f"{estimate(cfg, observable_shapes(cfg)).summary()}", echo=not quiet)
                 while s.t < t_end and s.counts[codes.C_PAIR] < max_pairs:
                     t_frame = drv["next_frame"] * cfg.frame_dt
                     t_ckpt = drv["next_checkpoint"] * cfg.checkpoint_dt
@@ -370,6 +381,36 @@ class Stall:
 def stall_events(n: int) -> int:
     """Events without t advancing that stop a run: STALL_EVENTS_MIN, or STALL_EVENTS_PER_N per particle."""
     return max(STALL_EVENTS_MIN, STALL_EVENTS_PER_N * n)
+
+
+def _refuse_edited_config(run_dir: Path, config: Config, saved_toml: str) -> None:
+    """ConfigError naming the keys of config.toml that differ from the config the checkpoint was
+    written with (before checkpoint schema 5: run.h5's), but for RESUME_MAY_CHANGE."""
+    from .config import from_dict, tomllib
+
+    if not saved_toml:
+        import h5py
+
+        try:
+            with h5py.File(run_dir / "run.h5", "r", locking=False) as f:
+                saved_toml = str(f["parameters"].attrs["config_toml"])
+        except (OSError, KeyError):
+            return
+    saved = from_dict(tomllib.loads(saved_toml), source="checkpoint").to_dict()
+    now = config.to_dict()
+    changed = [f"{key} = {now[key]!r} (the run's: {saved[key]!r})" for key in now
+               if key not in RESUME_MAY_CHANGE and now[key] != saved[key]]
+    if changed:
+        raise ConfigError(f"{run_dir / 'config.toml'}: edited since the run started: {'; '.join(changed)}; put the "
+                          f"run's values back to resume it (only {', '.join(RESUME_MAY_CHANGE)} may change), or "
+                          f"start a new run")
+
+
+def _warn(run_dir: Path, warnings: list[str]) -> None:
+    """Each warning on stderr and in log.txt."""
+    for text in warnings:
+        append_log(run_dir / "log.txt", f"warning: {text}")
+        print(f"granpois: warning: {text}", file=sys.stderr, flush=True)
 
 
 def _has_outputs(run_dir: Path) -> bool:

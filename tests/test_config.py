@@ -96,6 +96,13 @@ def test_load_errors_name_the_file(tmp_path):
 
 @pytest.mark.parametrize("path", sorted((ROOT / "configs").glob("*.toml")), ids=lambda p: p.name)
 def test_shipped_configs_are_valid(path):
+    if "[sweep]" in path.read_text():  # a sweep config: `granpois sweep` reads it, `run` refuses it
+        from granpois import sweep
+
+        with pytest.raises(ConfigError, match=f"this is a sweep config: granpois sweep {path}"):
+            C.load(path)
+        assert all(point.config.n_particles >= 1 for point in sweep.read(path).points)
+        return
     cfg = C.load(path)
     assert cfg.n_particles >= 1
 

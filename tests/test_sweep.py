@@ -137,11 +137,12 @@ def test_set_overrides_base_keys_but_not_swept_ones(tmp_path):
         sw.read(path, ["e_n=0.5"])
 
 
-def test_granpois_run_takes_the_base_point_of_a_sweep_config(tmp_path):
+def test_granpois_run_refuses_a_sweep_config(tmp_path):
     path = write(tmp_path, TINY + "e_n = 0.7\n[sweep]\ne_n = [0.9]\n")
     result = CliRunner().invoke(main, ["run", str(path), "--out", str(tmp_path / "r"), "-q"])
-    assert result.exit_code == 0, result.output
-    assert "e_n = 0.7\n" in (tmp_path / "r" / "config.toml").read_text()
+    assert result.exit_code == 2, result.output
+    assert f"this is a sweep config: granpois sweep {path}" in result.output
+    assert not (tmp_path / "r").exists()
     (tmp_path / "t.toml").write_text(TINY + "[walls]\ne_w = 1.0\n")  # other tables are still errors
     result = CliRunner().invoke(main, ["run", str(tmp_path / "t.toml"), "--out", str(tmp_path / "r2")])
     assert result.exit_code == 2 and "table [walls] not allowed" in result.output

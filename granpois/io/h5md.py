@@ -22,13 +22,13 @@ import h5py
 import numpy as np
 
 from .. import __version__
+from . import FLUSH_BYTES
 from .checksums import FILTERS, read
 
 SCHEMA = "granpois-run"
 # 2: every dataset checksummed (fletcher32; io/checksums.py). Version 1 files read as before.
 SCHEMA_VERSION = 2
 PARTICLE_GROUPS = ("position", "velocity", "image")
-FLUSH_BYTES = 32 * 2**20  # frames held in memory at most (a frame of N = 123759 spheres is 7.1 MiB)
 FLUSH_AGE_S = 5.0  # wall seconds a frame waits at most, so a reader of a live run.h5 sees it soon
 
 
