@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import ConfigError, RunDirError
+from .io.files import chmod_from_umask, temporary_name
 from .optional import GSD_HINT, require
 
 FORMATS = ("xyz", "gsd")
@@ -56,16 +57,18 @@ def _frames(run, indices: np.ndarray, chunk: int):
     (`indices` evenly spaced, as frame_indices makes them, so each chunk is one strided slice)."""
     import h5py
 
+    from .io.checksums import read
+
     with h5py.File(run.path, "r", locking=False) as f:
         part = f["particles/all"]
         has_image = "image" in part
         for start in range(0, len(indices), chunk):
             idx = indices[start:start + chunk]
             sel = slice(int(idx[0]), int(idx[-1]) + 1, int(idx[1] - idx[0]) if len(idx) > 1 else 1)
-            pos = part["position/value"][sel]
-            vel = part["velocity/value"][sel]
-            steps = part["position/step"][sel]
-            img = part["image/value"][sel] if has_image else np.zeros(pos.shape, dtype=np.int32)
+            pos = read(part["position/value"], sel)
+            vel = read(part["velocity/value"], sel)
+            steps = read(part["position/step"], sel)
+            img = read(part["image/value"], sel) if has_image else np.zeros(pos.shape, dtype=np.int32)
             for j, i in enumerate(idx):
                 yield float(run.times[i]), int(steps[j]), pos[j], vel[j], img[j]
 
@@ -147,10 +150,11 @@ def export(run_dir, fmt: str, *, every: int = 1, t_from: float | None = None, t_
     path = Path(out) if out is not None else run.dir / f"frames.{fmt}"
     if path.parent and not path.parent.is_dir():
         raise ConfigError(f"--out {path}: no such directory {path.parent}")
-    tmp = path.with_name(path.name + ".tmp")
+    tmp = temporary_name(path)
     chunk = chunk_frames_for(run.n, run.dim)
     try:
         n = (_write_xyz if fmt == "xyz" else _write_gsd)(run, indices, tmp, chunk)
+        chmod_from_umask(tmp)  # gsd creates its files 0640 whatever the umask; the run's other files follow it
         os.replace(tmp, path)
     finally:
         tmp.unlink(missing_ok=True)

@@ -1,7 +1,9 @@
 """Progress reporting: a rich progress bar on a terminal, plain status lines in a batch log.
 
 Status lines (simulation time, events, events/s, E) also go to the run's log.txt every
-`LOG_EVERY_S` seconds, whatever the terminal.
+`LOG_EVERY_S` seconds, whatever the terminal. E is energy.csv's E: twice the kinetic energy per
+particle and dimension, 2 KE / (dim N), lab frame (mean flow included), in units of g d.
+The events/s clock starts at the first update, so a compile before the loop does not count.
 """
 
 from __future__ import annotations
@@ -15,7 +17,8 @@ LOG_EVERY_S = 30.0
 
 
 def status_line(t: float, events: int, rate: float, energy: float) -> str:
-    return f"t = {t:.6g}  events = {events}  events/s = {rate:.3g}  E = {energy:.6g}"
+    """energy: 2 KE / (dim N) (the module docstring)."""
+    return f"t = {t:.6g}  events = {events}  events/s = {rate:.3g}  E = {energy:.6g} g d"
 
 
 def append_log(path: Path, message: str) -> None:
@@ -36,7 +39,7 @@ class Progress:
         self._bar = None
         self._task = None
         self._last_plain = self._last_log = time.monotonic()
-        self._last_events = 0
+        self._last_events = None  # events and time at the last rate sample (None: no update yet)
         self._last_time = time.monotonic()
         self.rate = 0.0
 
@@ -66,7 +69,9 @@ class Progress:
 
     def update(self, t: float, events: int, energy_fn) -> None:
         now = time.monotonic()
-        if now - self._last_time >= 1.0:
+        if self._last_events is None:
+            self._last_events, self._last_time = events, now
+        elif now - self._last_time >= 1.0:
             self.rate = (events - self._last_events) / (now - self._last_time)
             self._last_events, self._last_time = events, now
         if self._bar is not None:

@@ -22,7 +22,7 @@ from .config import Config
 from .config import load as load_config
 from .engine import codes
 from .io import STRESS_OBSERVABLE
-from .errors import ConfigError, EngineError, Interrupted, RunDirError  # noqa: F401 - Interrupted is part of this API
+from .errors import ConfigError, EngineError, GranpoisError, Interrupted, RunDirError  # noqa: F401 - Interrupted is part of this API
 from .io.files import atomic_write_text
 from .progress import Progress, append_log
 from .resources import estimate, refuse_or_warn
@@ -30,6 +30,7 @@ from .resources import estimate, refuse_or_warn
 CHUNK_WALL_S = 0.25
 # config keys a resume may find changed in config.toml: the run's end (`resume --until`, a sweep's
 # --extend) and limits; any other change would continue the run as another one (or off its frame grid)
+COMPILE_NOTE = "compiling the engine (first run after install or an engine change, ~1-2 min)"
 RESUME_MAY_CHANGE = ("t_end", "collisions_per_particle", "checkpoint_wall_s", "max_memory_gb")
 STALL_EVENTS_MIN = 10**7  # events at one simulation time that stop a run (Stall) ...
 STALL_EVENTS_PER_N = 20  # ... or this many per particle, if more
@@ -98,6 +99,7 @@ class Run:
 
         run_dir = Path(run_dir)
         _, warnings = refuse_or_warn(config, run_dir, observable_shapes(config))  # before allocating
+        announce_compile()
         if not force and _has_outputs(run_dir):
             busy = holder(run_dir)
             if busy:
@@ -152,6 +154,7 @@ class Run:
         try:
             config = load_config(run_dir / "config.toml")
             _, warnings = refuse_or_warn(config, run_dir, observable_shapes(config))
+            announce_compile()
             loaded = checkpoint.load(run_dir)
             _refuse_edited_config(run_dir, config, loaded.config_toml)
             _warn(run_dir, [f"{reason}; resuming from {loaded.path.name} at t = {loaded.system.t:.6g}"
@@ -267,6 +270,7 @@ class Run:
         t_end = t_end if t_end > 0 else math.inf
         max_pairs = int(cfg.collisions_per_particle * s.n) if cfg.collisions_per_particle > 0 else 2**62
         chunk = 1000
+        kernel(*s.kernel_args(), s.t, 0, max_pairs)  # no events: compiles (or loads) the loop before the clocks start
         old = {sig: signal.signal(sig, self._on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
         last_wall_ckpt = time.monotonic()
         start_wall = time.monotonic() - drv["wall_s"]
@@ -316,7 +320,7 @@ class Run:
                         progress.log(f"{name} at t = {s.t:.6g}: checkpoint written; continue with "
                                      f"`granpois resume {self.dir}`")
                         raise Interrupted(name)
-                    progress.update(s.t, int(s.counts[codes.C_EVENTS]), lambda: self.observables(s.t)["kinetic_energy"])
+                    progress.update(s.t, int(s.counts[codes.C_EVENTS]), lambda: 2.0 * s.kinetic_energy_at(s.t) / (s.dim * s.n))
                 if s.t >= t_end and (drv["next_frame"] - 1) * cfg.frame_dt != s.t:
                     self._write_frame(s.t)  # t_end is not on the frame grid: end with a frame anyway
                 drv["finished"] = 1
@@ -325,10 +329,19 @@ class Run:
                 progress.log(f"finished ({reason}) at t = {s.t:.6g}: {int(s.counts[codes.C_EVENTS])} events, "
                              f"{int(s.counts[codes.C_PAIR])} pair and {int(s.counts[codes.C_WALL])} wall collisions, "
                              f"{wall:.1f} s wall", echo=not quiet)
+        except OSError as exc:
+            if isinstance(exc, GranpoisError):
+                raise
+            raise GranpoisError(f"{self.dir}: writing failed ({exc.strerror or exc}); the last checkpoint "
+                                f"(t = {self._t_saved:.6g}) is kept: free space or fix the file system, then "
+                                f"`granpois resume {self.dir}`") from None
         finally:
             for sig, handler in old.items():
                 signal.signal(sig, handler)
-            self.flush_frames()  # after an engine error too: the frames before it are good
+            try:
+                self.flush_frames()  # after an engine error too: the frames before it are good
+            except OSError:
+                pass  # the failure above: a resume writes these frames again
         return reason
 
     def _save(self, start_wall: float) -> None:
@@ -381,6 +394,30 @@ class Stall:
 def stall_events(n: int) -> int:
     """Events without t advancing that stop a run: STALL_EVENTS_MIN, or STALL_EVENTS_PER_N per particle."""
     return max(STALL_EVENTS_MIN, STALL_EVENTS_PER_N * n)
+
+
+def announce_compile() -> None:
+    """Say so on stderr when the engine's kernels are not in numba's cache for this machine (the
+    first run after an install or an engine change compiles them, which takes a while)."""
+    if engine_cold():
+        print(COMPILE_NOTE, file=sys.stderr, flush=True)
+
+
+def engine_cold() -> bool:
+    """True if the event loop, the predictions or the state check have no cached machine code for
+    this CPU. Reads numba's cache index (numba internals: if they change, False, and nothing is said)."""
+    from .engine import loop
+    from .integrity_scan import scan_state
+
+    for dispatcher in (loop.run_events, loop.predict_all, scan_state):
+        try:
+            magic = dispatcher.targetctx.codegen().magic_tuple()
+            index = dispatcher._cache._cache_file._load_index()
+        except Exception:  # noqa: BLE001 - a numba without these internals: no announcement
+            return False
+        if not any(key[1] == magic for key in index):
+            return True
+    return False
 
 
 def _refuse_edited_config(run_dir: Path, config: Config, saved_toml: str) -> None:

@@ -27,7 +27,7 @@ def atomic_write_bytes(path: str | Path, data: bytes, fsync: bool = False) -> No
             if fsync:
                 fh.flush()
                 os.fsync(fh.fileno())
-        os.chmod(tmp, 0o666 & ~_umask())
+        chmod_from_umask(tmp)
         os.replace(tmp, path)
     finally:
         tmp.unlink(missing_ok=True)
@@ -47,6 +47,11 @@ def write_if_changed(path: str | Path, text: str) -> bool:
         pass
     atomic_write_text(path, text)
     return True
+
+
+def chmod_from_umask(path: str | Path) -> None:
+    """Give `path` the mode a new file gets from the umask (0666 & ~umask), whatever wrote it."""
+    os.chmod(path, 0o666 & ~_umask())
 
 
 def _umask() -> int:

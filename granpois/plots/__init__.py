@@ -59,10 +59,36 @@ def plot_snapshots(run_dir, at=(), colour: str = "speed") -> list:
     return snapshot.draw(Path(run_dir), at=tuple(at), colour=colour)
 
 
+# a table of each analysis, and the command that writes it again
+TABLES = (("fields.csv", "bin"), ("vdf_summary.toml", "vdf"), ("spectrum_summary.toml", "spectrum"))
+
+
+def stale_tables(run_dir) -> list[str]:
+    """A warning for each analysis whose tables were written before run.h5 last changed (the run
+    went on, or was run again, after the analysis), naming the command that refreshes them."""
+    run_dir = Path(run_dir)
+    try:
+        run_written = (run_dir / "run.h5").stat().st_mtime_ns
+    except OSError:
+        return []
+    out = []
+    for table, command in TABLES:
+        path = run_dir / table
+        if path.exists() and path.stat().st_mtime_ns < run_written:
+            out.append(f"{table} is older than run.h5's last frames (the run went on after `granpois {command}`): its "
+                       f"figures show the earlier frames; refresh with `granpois {command} {run_dir}`")
+    return out
+
+
 def plot_run(run_dir, *, only=FAMILIES, at=(), colour: str = "speed") -> list:
-    """Every figure whose tables exist in run_dir (families in `only`); returns the PNG paths."""
+    """Every figure whose tables exist in run_dir (families in `only`); returns the PNG paths.
+    Tables older than run.h5's last frames are drawn, with a warning on stderr (stale_tables)."""
+    import sys
+
     require_matplotlib()
     run_dir = Path(run_dir)
+    for text in stale_tables(run_dir):
+        print(f"granpois plot: warning: {text}", file=sys.stderr, flush=True)
     paths = []
     if "fields" in only or "energy" in only:
         from . import energy, fields
