@@ -9,7 +9,8 @@ lock is released when the last one is. flock works on local file systems and on 
 to an NFS byte-range lock there). Imports nothing heavy.
 
 Use: `with DirLock(run_dir): ...`, or `lock = DirLock(run_dir).acquire()` ... `lock.release()`;
-`holder(run_dir)` says who holds a directory (None if nobody).
+`holder(run_dir)` says who holds a directory (None if nobody; it takes the lock shared for an
+instant, which a writer starting then waits out).
 """
 
 from __future__ import annotations
@@ -17,11 +18,13 @@ from __future__ import annotations
 import fcntl
 import os
 import socket
+import time
 from pathlib import Path
 
 from ..errors import RunDirError
 
 NAME = ".lock"
+PROBE_WAIT_S = 0.2  # a writer retries this long before it calls the directory busy (holder's probes)
 
 _held: dict[str, list] = {}  # realpath of the lock file -> [fd, count] for the locks this process holds
 
@@ -34,8 +37,9 @@ class DirLock:
         self.path = self.directory / NAME
         self._key: str | None = None
 
-    def acquire(self) -> "DirLock":
-        """Take the lock at once or raise RunDirError naming the directory and the holder's host and PID."""
+    def acquire(self, wait_s: float = PROBE_WAIT_S) -> "DirLock":
+        """Take the lock (waiting at most wait_s for it: `holder` probes hold it shared for an instant)
+        or raise RunDirError naming the directory and the holder's host and PID."""
         if self._key is not None:
             return self
         key = os.path.realpath(self.path)
@@ -47,8 +51,16 @@ class DirLock:
             fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o666)
         except OSError as exc:
             raise RunDirError(f"{self.directory}: cannot be written ({exc.strerror})") from None
+        deadline = time.monotonic() + wait_s
         try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            while True:
+                try:
+                    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                    break
+                except BlockingIOError:
+                    if time.monotonic() >= deadline:
+                        raise
+                    time.sleep(0.02)
         except BlockingIOError:
             os.close(fd)
             raise RunDirError(f"{self.directory}: in use by another granpois process ({_describe(self.path)}); "
