@@ -29,6 +29,7 @@ SCHEMA = "granpois-checkpoint"
 SCHEMA_VERSION = 5
 V3_CALENDAR = ("heap_key", "heap_id", "heap_pos")
 NAME = "checkpoint.h5"
+CHUNK_BYTES = 64 * 2**20
 PREV = "checkpoint.prev.h5"
 
 
@@ -44,8 +45,8 @@ def write(run_dir: Path, system: System, driver: dict, config_toml: str = "") ->
         f.attrs["dim"] = system.dim
         f.attrs["config_toml"] = config_toml
         state = f.create_group("state")
-        for name, array in system.arrays().items():  # chunked by h5py (the filter needs chunks)
-            state.create_dataset(name, data=array, **FILTERS)
+        for name, array in system.arrays().items():
+            state.create_dataset(name, data=array, chunks=_chunks(array), **FILTERS)
         drv = f.create_group("driver")
         for key, value in driver.items():
             drv.attrs[key] = value
@@ -60,6 +61,15 @@ def write(run_dir: Path, system: System, driver: dict, config_toml: str = "") ->
     finally:
         os.close(dir_fd)
     return final
+
+
+def _chunks(array: np.ndarray):
+    """Chunks of up to CHUNK_BYTES along the first axis (the filter needs chunks): one chunk per array
+    in all but the largest systems. h5py's own choice (<= 1 MiB) read 1.3-2x slower (N = 10186)."""
+    if array.size == 0:
+        return True
+    row = max(1, array.nbytes // array.shape[0])
+    return (max(1, min(array.shape[0], CHUNK_BYTES // row)),) + array.shape[1:]
 
 
 def _upgrade_v1(arrays: dict) -> None:
