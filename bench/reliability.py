@@ -31,7 +31,8 @@ CASES = {
 }
 FRAMES = 100
 ROUNDS = 5
-CHECK_DT = 2.0  # checkpoint spacing of the speed comparison (the default is 50: 25 times rarer)
+CHECK_DT = 50.0  # checkpoint spacing of the speed comparison and the check's share (checkpoint_dt's default)
+SPEED_CASE = "2D channel, N = 10186"  # the back-to-back speed comparison (the 3D run is too long for it)
 
 
 def _with_checksums(on: bool) -> None:
@@ -121,7 +122,7 @@ def main() -> None:
                 print(f"{label}: write {w0 * 1e3:.1f} -> {w1 * 1e3:.1f} ms ({w1 / w0:.3f}x), read {r0 * 1e3:.1f} -> "
                       f"{r1 * 1e3:.1f} ms ({r1 / r0:.3f}x), size {s0} -> {s1} B ({s1 / s0:.5f}x)"
                       + (f", bin {a0[0] * 1e3:.0f} -> {a1[0] * 1e3:.0f} ms ({a1[0] / a0[0]:.3f}x)" if a0 else ""))
-            run = Run.create(from_dict({**keys, "t_end": 10.0}), work / "check")
+            run = Run.create(from_dict({**keys, "t_end": 10.0}), work / "check", force=True)
             run.advance(t_end=5.0, quiet=True)
             tick = time.perf_counter()
             for _ in range(10):
@@ -129,13 +130,23 @@ def main() -> None:
             check_s = (time.perf_counter() - tick) / 10
             tick = time.perf_counter()
             run._checkpoint()
+            whole = time.perf_counter() - tick
+            events = int(run.system.counts[0])
+            tick = time.process_time()
+            run.extend_to(5.0 + CHECK_DT)
+            run.advance(quiet=True)  # (its end writes one more checkpoint)
+            interval = time.process_time() - tick - whole
             print(f"state check {check_s * 1e3:.2f} ms ({check_s / run.system.n * 1e9:.0f} ns per particle); "
-                  f"a whole checkpoint (check included) {(time.perf_counter() - tick) * 1e3:.1f} ms")
+                  f"a whole checkpoint (check included) {whole * 1e3:.1f} ms; {CHECK_DT:g} time units of the run "
+                  f"{interval:.2f} CPU s ({int(run.system.counts[0]) - events} events): the check adds "
+                  f"{check_s / interval * 100:.2f} % at a checkpoint every {CHECK_DT:g}")
             run.close()
-            t_run = 40.0 if "2D" in name else 10.0
+            if name != SPEED_CASE:
+                continue
+            t_run = 2 * CHECK_DT
             rates = {True: [], False: []}
-            for _ in range(ROUNDS):
-                for checks in (False, True):
+            for k in range(ROUNDS):  # back to back, the order alternating (ABBA...)
+                for checks in ((False, True) if k % 2 == 0 else (True, False)):
                     rates[checks].append(_speed(keys, checks, work, t_run))
             off, on = max(rates[False]), max(rates[True])
             ratios = sorted(a / b for a, b in zip(rates[True], rates[False]))

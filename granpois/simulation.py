@@ -4,6 +4,10 @@ The engine is called in chunks of about CHUNK_WALL_S wall seconds, so progress, 
 are handled between chunks. Stops: t_end, the pair-collision target, an engine error, or a signal
 (which checkpoints first and raises `Interrupted`). Frame k is the state projected to k*frame_dt;
 checkpoint j happens at j*checkpoint_dt and every checkpoint_wall_s seconds of wall time.
+Every checkpoint's state is checked first (integrity.py); a state that fails, or a simulation time
+that stops advancing (`Stall`), stops the run with EngineError and is never saved. A Run holds its
+directory's lock (io.lock) for its life: one writer per run directory. Before allocating, the
+memory a run needs is estimated and refused above what the machine has (resources.py).
 """
 
 from __future__ import annotations
@@ -22,15 +26,16 @@ from .config import Config
 from .config import load as load_config
 from .engine import codes
 from .io import STRESS_OBSERVABLE
-from .errors import ConfigError, EngineError, GranpoisError, Interrupted, RunDirError  # noqa: F401 - Interrupted is part of this API
+from .errors import Interrupted  # noqa: F401 - part of this API
+from .errors import ConfigError, EngineError, GranpoisError, RunDirError
 from .io.files import atomic_write_text
 from .progress import Progress, append_log
 from .resources import estimate, refuse_or_warn
 
 CHUNK_WALL_S = 0.25
+COMPILE_NOTE = "compiling the engine (first run after install or an engine change, ~1-2 min)"
 # config keys a resume may find changed in config.toml: the run's end (`resume --until`, a sweep's
 # --extend) and limits; any other change would continue the run as another one (or off its frame grid)
-COMPILE_NOTE = "compiling the engine (first run after install or an engine change, ~1-2 min)"
 RESUME_MAY_CHANGE = ("t_end", "collisions_per_particle", "checkpoint_wall_s", "max_memory_gb")
 STALL_EVENTS_MIN = 10**7  # events at one simulation time that stop a run (Stall) ...
 STALL_EVENTS_PER_N = 20  # ... or this many per particle, if more
@@ -144,7 +149,6 @@ class Run:
     def open(cls, run_dir: Path) -> "Run":
         """Load a run directory from its last checkpoint, dropping frames written after it."""
         from .io import checkpoint, h5md
-
         from .io.lock import DirLock
 
         run_dir = Path(run_dir)
@@ -294,7 +298,6 @@ class Run:
                         progress.log(f"engine error: {codes.STATUS_NAMES.get(status)}")
                         self._raise_engine_error(status)
                     if stall.stuck(s.t, int(s.counts[codes.C_EVENTS])):
-                        progress.log(f"engine error: {stall.message()}")
                         self._fail(stall.message())
                     if status == codes.ST_REACHED:
                         if t_stop == t_frame:
@@ -320,7 +323,8 @@ class Run:
                         progress.log(f"{name} at t = {s.t:.6g}: checkpoint written; continue with "
                                      f"`granpois resume {self.dir}`")
                         raise Interrupted(name)
-                    progress.update(s.t, int(s.counts[codes.C_EVENTS]), lambda: 2.0 * s.kinetic_energy_at(s.t) / (s.dim * s.n))
+                    progress.update(s.t, int(s.counts[codes.C_EVENTS]),
+                                    lambda: 2.0 * s.kinetic_energy_at(s.t) / (s.dim * s.n))  # energy.csv's E
                 if s.t >= t_end and (drv["next_frame"] - 1) * cfg.frame_dt != s.t:
                     self._write_frame(s.t)  # t_end is not on the frame grid: end with a frame anyway
                 drv["finished"] = 1
