@@ -57,7 +57,13 @@ def _frames(run, indices: np.ndarray, chunk: int):
     (`indices` evenly spaced, as frame_indices makes them, so each chunk is one strided slice)."""
     import h5py
 
-    from .io.checksums import read
+    from .analysis.frames import read_at
+
+    def read(dataset, sel):
+        try:
+            return dataset[sel]
+        except OSError:  # read frame by frame for the error naming the first damaged one
+            return read_at(dataset, range(sel.start, sel.stop, sel.step), run.times)
 
     with h5py.File(run.path, "r", locking=False) as f:
         part = f["particles/all"]

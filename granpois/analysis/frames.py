@@ -87,13 +87,13 @@ def open_run(run_dir) -> RunInfo:
             raise RunDirError(str(exc)) from None
         box = f["particles/all/box"]
         dim = int(box.attrs["dimension"])
-        edges = np.asarray(_read(box["edges"], 0, len(box["edges"]), frames=False), dtype=np.float64)
+        edges = np.asarray(read_rows(box["edges"], 0, len(box["edges"]), frames=False), dtype=np.float64)
         walls = tuple(b.decode() if isinstance(b, bytes) else str(b) for b in box.attrs["boundary"])
         walls = tuple(b == "none" for b in walls)
         params = {k: (v.item() if hasattr(v, "item") else v) for k, v in f["parameters"].attrs.items()}
         series = ["particles/all/position", "particles/all/velocity"] + [f"observables/{name}" for name in f["observables"]]
         k = _complete_frames(f, series)
-        times = _read(f["particles/all/position/time"], 0, k)
+        times = read_rows(f["particles/all/position/time"], 0, k)
         n = int(f["particles/all/position/value"].shape[1])
     if (run_dir / "config.toml").exists():
         config = load(run_dir / "config.toml")
@@ -129,8 +129,8 @@ def iter_frames(run: RunInfo, i0: int, i1: int, *, chunk_frames: int | None = No
         obs = {name: f["observables"][name]["value"] for name in observables if name in f["observables"]}
         for start in range(i0, i1, k):
             stop = min(start + k, i1)
-            yield FrameChunk(start, run.times[start:stop], _read(pos, start, stop, run.times),
-                             _read(vel, start, stop, run.times), {name: _read(ds, start, stop, run.times)
+            yield FrameChunk(start, run.times[start:stop], read_rows(pos, start, stop, run.times),
+                             read_rows(vel, start, stop, run.times), {name: read_rows(ds, start, stop, run.times)
                                                                   for name, ds in obs.items()})
 
 
@@ -141,10 +141,15 @@ def read_observable(run: RunInfo, name: str, i0: int = 0, i1: int | None = None)
         if group is None:
             return None
         i1 = min(run.n_frames if i1 is None else i1, group["value"].shape[0], group["time"].shape[0])
-        return _read(group["time"], i0, i1, run.times), _read(group["value"], i0, i1, run.times)
+        return read_rows(group["time"], i0, i1, run.times), read_rows(group["value"], i0, i1, run.times)
 
 
-def _read(dataset, i0: int, i1: int, times=None, frames: bool = True) -> np.ndarray:
+def read_at(dataset, indices, times=None) -> np.ndarray:
+    """dataset at the frame indices given (a few: one read each), with read_rows' errors."""
+    return np.stack([read_rows(dataset, int(i), int(i) + 1, times)[0] for i in indices])
+
+
+def read_rows(dataset, i0: int, i1: int, times=None, frames: bool = True) -> np.ndarray:
     """dataset[i0:i1] (rows: frames); RunDirError naming the dataset and the frames (and their times,
     if given) it cannot return, e.g. for a checksum mismatch."""
     try:

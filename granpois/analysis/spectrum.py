@@ -668,7 +668,7 @@ def run_spectrum(run_dir, options: Options = Options(), command: str = "granpois
     import h5py
     import tomli_w
 
-    from .frames import open_run
+    from .frames import open_run, read_rows
 
     options.check()
     run = open_run(run_dir)
@@ -684,7 +684,8 @@ def run_spectrum(run_dir, options: Options = Options(), command: str = "granpois
             for start in range(i0, i1, k):
                 stop = min(start + k, i1)
                 times = run.times[start:stop]
-                results = analyse_positions(layout, np.asarray(positions[start:stop], dtype=np.float64))
+                results = analyse_positions(layout, np.asarray(read_rows(positions, start, stop, run.times),
+                                                               dtype=np.float64))
                 labels = read_labels(layout, results, options.peak_fraction, options.min_snr)
                 writer.chunk(layout, times, results, labels, options)
                 for label, *_ in labels:

@@ -189,7 +189,7 @@ def draw(run_dir: Path, at=(), colour: str = "speed") -> list:
     """snapshot_<t>.png (and density_<t>.png in 3D) for the frames nearest `at` (default: the last frame)."""
     import h5py
 
-    from ..analysis.frames import open_run
+    from ..analysis.frames import open_run, read_at
 
     run_dir = Path(run_dir)
     if not (run_dir / "run.h5").exists():
@@ -199,8 +199,8 @@ def draw(run_dir: Path, at=(), colour: str = "speed") -> list:
         return []
     idx = nearest_frames(run.times, tuple(at) or (np.inf,))
     with h5py.File(run.path, "r", locking=False) as f:
-        positions = np.asarray(f["particles/all/position/value"][idx], dtype=np.float64)
-        velocities = np.asarray(f["particles/all/velocity/value"][idx], dtype=np.float64)
+        positions = np.asarray(read_at(f["particles/all/position/value"], idx, run.times), dtype=np.float64)
+        velocities = np.asarray(read_at(f["particles/all/velocity/value"], idx, run.times), dtype=np.float64)
     paths = []
     for j, i in enumerate(idx):
         t = float(run.times[i])

@@ -118,7 +118,7 @@ def _frames_computed(run_dir: Path, summary: dict, times) -> list:
     import h5py
 
     from ..analysis import spectrum as sp
-    from ..analysis.frames import open_run
+    from ..analysis.frames import open_run, read_at
 
     run = open_run(run_dir)
     if run.n_frames == 0:
@@ -128,7 +128,7 @@ def _frames_computed(run_dir: Path, summary: dict, times) -> list:
     idx = nearest_frames(run.times, times)
     out = []
     with h5py.File(run.path, "r", locking=False) as f:
-        pos = np.asarray(f["particles/all/position/value"][idx], dtype=np.float64)
+        pos = np.asarray(read_at(f["particles/all/position/value"], idx, run.times), dtype=np.float64)
     results = sp.analyse_positions(layout, pos)
     labels = sp.read_labels(layout, results, o["fraction"], o["min_snr"])
     for j, i in enumerate(idx):
