@@ -56,16 +56,24 @@ def _frames(run, indices: np.ndarray, chunk: int):
     (`indices` evenly spaced, as frame_indices makes them, so each chunk is one strided slice)."""
     import h5py
 
+    from .analysis.frames import read_at
+
+    def read(dataset, sel):
+        try:
+            return dataset[sel]
+        except OSError:  # read frame by frame for the error naming the first damaged one
+            return read_at(dataset, range(sel.start, sel.stop, sel.step), run.times)
+
     with h5py.File(run.path, "r", locking=False) as f:
         part = f["particles/all"]
         has_image = "image" in part
         for start in range(0, len(indices), chunk):
             idx = indices[start:start + chunk]
             sel = slice(int(idx[0]), int(idx[-1]) + 1, int(idx[1] - idx[0]) if len(idx) > 1 else 1)
-            pos = part["position/value"][sel]
-            vel = part["velocity/value"][sel]
-            steps = part["position/step"][sel]
-            img = part["image/value"][sel] if has_image else np.zeros(pos.shape, dtype=np.int32)
+            pos = read(part["position/value"], sel)
+            vel = read(part["velocity/value"], sel)
+            steps = read(part["position/step"], sel)
+            img = read(part["image/value"], sel) if has_image else np.zeros(pos.shape, dtype=np.int32)
             for j, i in enumerate(idx):
                 yield float(run.times[i]), int(steps[j]), pos[j], vel[j], img[j]
 

@@ -4,13 +4,19 @@ The engine is called in chunks of about CHUNK_WALL_S wall seconds, so progress, 
 are handled between chunks. Stops: t_end, the pair-collision target, an engine error, or a signal
 (which checkpoints first and raises `Interrupted`). Frame k is the state projected to k*frame_dt;
 checkpoint j happens at j*checkpoint_dt and every checkpoint_wall_s seconds of wall time.
+Every checkpoint's state is checked first (integrity.py); a state that fails, or a simulation time
+that stops advancing (`Stall`), stops the run with EngineError and is never saved. A Run holds its
+directory's lock (io.lock) for its life: one writer per run directory. Before allocating, the
+memory a run needs is estimated and refused above what the machine has (resources.py).
 """
 
 from __future__ import annotations
 
 import math
 import signal
+import sys
 import time
+import weakref
 from pathlib import Path
 
 import numpy as np
@@ -20,10 +26,20 @@ from .config import Config
 from .config import load as load_config
 from .engine import codes
 from .io import STRESS_OBSERVABLE
-from .errors import EXIT_INTERRUPTED, EngineError, Interrupted, RunDirError  # noqa: F401 - part of this API
-from .progress import Progress
+from .errors import Interrupted  # noqa: F401 - part of this API
+from .errors import EXIT_INTERRUPTED, ConfigError, EngineError, GranpoisError, RunDirError
+from .io.files import atomic_write_text
+from .progress import Progress, append_log
+from .resources import estimate, refuse_or_warn
 
 CHUNK_WALL_S = 0.25
+COMPILE_NOTE = "compiling the engine (first run after install or an engine change, ~1-2 min)"
+# config keys a resume may find changed in config.toml: the run's end (`resume --until`, a sweep's
+# --extend) and limits; any other change would continue the run as another one (or off its frame grid)
+RESUME_MAY_CHANGE = ("t_end", "collisions_per_particle", "checkpoint_wall_s", "max_memory_gb")
+STALL_EVENTS_MIN = 10**7  # events at one simulation time that stop a run (Stall) ...
+STALL_EVENTS_PER_N = 20  # ... or this many per particle, if more
+STALL_RATE_JUMP = 1000.0  # events per unit time up by this factor from one such window to the next: stuck
 
 OBSERVABLES = {  # name: (shape given dim, dtype), as stored under /observables
     "kinetic_energy": (lambda dim: (), np.float64),
@@ -60,42 +76,69 @@ RUN_OUTPUTS = ("run.h5", "checkpoint.h5", "checkpoint.prev.h5", "checkpoint.h5.t
 class Run:
     """A run directory and its live engine state."""
 
-    def __init__(self, run_dir: Path, config: Config, system, driver: dict):
+    def __init__(self, run_dir: Path, config: Config, system, driver: dict, lock):
         from .io import h5md
 
         self.dir = Path(run_dir)
+        self.lock = lock  # io.lock.DirLock, held: this Run is the directory's only writer
+        weakref.finalize(self, lock.release)
         self.config = config
         self.system = system
         self.driver = driver  # next_frame, next_checkpoint, sum_x0, wall_s, finished
         self._signal = None
         self._frames = h5md.FrameBuffer(self.dir / "run.h5")  # frames not yet in run.h5
+        self._t_saved = system.t  # time of the last checkpoint written or loaded (a good state)
 
     # --- construction ------------------------------------------------------------------
     @classmethod
     def create(cls, config: Config, run_dir: Path, force: bool = False) -> "Run":
-        """Make a new run directory with the initial state, frame 0 and checkpoint 0."""
+        """Make a new run directory with the initial state, frame 0 and checkpoint 0.
+
+        The directory's lock (io.lock) is taken before anything in it is deleted or written and held
+        for the Run's life: RunDirError if another process holds it, or if the directory cannot be
+        written."""
         from .io import h5md
+        from .io.lock import DirLock, holder
         from .state import initial_system
 
         run_dir = Path(run_dir)
-        if run_dir.exists() and any(run_dir.iterdir()) and not force:
+        _, warnings = refuse_or_warn(config, run_dir, observable_shapes(config))  # before allocating
+        announce_compile()
+        if not force and _has_outputs(run_dir):
+            busy = holder(run_dir)
+            if busy:
+                raise RunDirError(f"{run_dir}: in use by another granpois process ({busy})")
             raise RunDirError(f"{run_dir}: already exists; use --force to overwrite or `granpois resume {run_dir}`")
         system = initial_system(config)  # validates the lattice before anything is written
-        run_dir.mkdir(parents=True, exist_ok=True)
-        for pattern in RUN_OUTPUTS:  # --force: nothing of the old run may be mistaken for the new one
-            for path in run_dir.glob(pattern):
-                path.unlink()
-        (run_dir / "config.toml").write_text(config.to_toml())
-        dim = config.dim
-        h5md.create(run_dir / "run.h5", n=system.n, dim=dim, edges=config.box, walls=config.walls,
-                    observables=observable_shapes(config),
-                    parameters={"granpois_version": __version__, "seed": config.seed,
-                                "config_hash": config.hash(), "config_toml": config.to_toml(),
-                                "n_particles": system.n, "nu_realised": config.nu_realised,
-                                "geometry": config.geometry, "dim": dim})
+        try:
+            run_dir.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise RunDirError(f"{run_dir}: cannot be created ({exc.strerror or exc})") from None
+        lock = DirLock(run_dir).acquire()
+        try:
+            if not force and _has_outputs(run_dir):  # another run got here first and finished
+                raise RunDirError(f"{run_dir}: already exists; use --force to overwrite or `granpois resume {run_dir}`")
+            for pattern in RUN_OUTPUTS:  # --force: nothing of the old run may be mistaken for the new one
+                for path in run_dir.glob(pattern):
+                    path.unlink()
+            atomic_write_text(run_dir / "config.toml", config.to_toml())
+            dim = config.dim
+            h5md.create(run_dir / "run.h5", n=system.n, dim=dim, edges=config.box, walls=config.walls,
+                        observables=observable_shapes(config),
+                        parameters={"granpois_version": __version__, "seed": config.seed,
+                                    "config_hash": config.hash(), "config_toml": config.to_toml(),
+                                    "n_particles": system.n, "nu_realised": config.nu_realised,
+                                    "geometry": config.geometry, "dim": dim})
+        except OSError as exc:
+            lock.release()
+            raise RunDirError(f"{run_dir}: cannot be written ({exc.strerror or exc})") from None
+        except BaseException:
+            lock.release()
+            raise
         driver = {"next_frame": 0, "next_checkpoint": 1, "wall_s": 0.0, "finished": 0,
                   "sum_x0": float(system.unwrapped_positions_at(system.t)[:, 0].sum())}
-        run = cls(run_dir, config, system, driver)
+        run = cls(run_dir, config, system, driver, lock)
+        run.warn(warnings)
         run._write_frame(0.0)
         run.driver["next_frame"] = 1
         run._checkpoint()
@@ -105,17 +148,32 @@ class Run:
     def open(cls, run_dir: Path) -> "Run":
         """Load a run directory from its last checkpoint, dropping frames written after it."""
         from .io import checkpoint, h5md
+        from .io.lock import DirLock
 
         run_dir = Path(run_dir)
         if not (run_dir / "config.toml").exists():
             raise RunDirError(f"{run_dir}: not a run directory (no config.toml)")
-        config = load_config(run_dir / "config.toml")
-        system, driver, path = checkpoint.read(run_dir)
-        run = cls(run_dir, config, system, driver)
-        dropped = h5md.truncate_after(run_dir / "run.h5", system.t)
-        run.loaded_from = path
+        lock = DirLock(run_dir).acquire()
+        try:
+            config = load_config(run_dir / "config.toml")
+            _, warnings = refuse_or_warn(config, run_dir, observable_shapes(config))
+            announce_compile()
+            loaded = checkpoint.load(run_dir)
+            _refuse_edited_config(run_dir, config, loaded.config_toml)
+            _warn(run_dir, [f"{reason}; resuming from {loaded.path.name} at t = {loaded.system.t:.6g}"
+                            for reason in loaded.skipped])
+            dropped = h5md.truncate_after(run_dir / "run.h5", loaded.system.t)
+        except BaseException:
+            lock.release()
+            raise
+        run = cls(run_dir, config, loaded.system, loaded.driver, lock)
+        run.warn(warnings)
+        run.loaded_from = loaded.path
         run.dropped_frames = dropped
         return run
+
+    def warn(self, warnings: list[str]) -> None:
+        _warn(self.dir, warnings)
 
     # --- output ---------------------------------------------------------------------------
     def observables(self, t: float, projected: tuple | None = None) -> dict:
@@ -156,10 +214,31 @@ class Run:
         self._frames.flush()
 
     def _checkpoint(self) -> Path:
+        """Check the state (integrity.check), flush the frames, then write the checkpoint. A state
+        that fails stops the run (EngineError) with the last good checkpoint and run.h5 up to it kept."""
+        from .integrity import InvalidState, check
         from .io import checkpoint
 
+        try:
+            check(self.system)
+        except InvalidState as exc:
+            self._fail(str(exc))
         self.flush_frames()  # first: run.h5 must hold every frame up to the checkpoint a resume starts from
-        return checkpoint.write(self.dir, self.system, self.driver)
+        path = checkpoint.write(self.dir, self.system, self.driver, self.config.to_toml())
+        self._t_saved = self.system.t
+        return path
+
+    def _fail(self, message: str) -> None:
+        """Stop on a state that cannot be trusted: drop the frames since the last good checkpoint
+        (held and in run.h5, as a resume would) and raise EngineError saying what is kept."""
+        from .io import h5md
+
+        self._frames.frames, self._frames.nbytes = [], 0
+        h5md.truncate_after(self.dir / "run.h5", self._t_saved)
+        message += (f"; not saved: the last good checkpoint ({self.dir / 'checkpoint.h5'}, t = {self._t_saved:.6g}) "
+                    f"and run.h5 up to it are kept")
+        append_log(self.dir / "log.txt", f"error: {message}")
+        raise EngineError(message)
 
     # --- the loop ---------------------------------------------------------------------------
     def _on_signal(self, signum, frame):
@@ -194,15 +273,18 @@ class Run:
         t_end = t_end if t_end > 0 else math.inf
         max_pairs = int(cfg.collisions_per_particle * s.n) if cfg.collisions_per_particle > 0 else 2**62
         chunk = 1000
+        kernel(s.state, s.t, 0, max_pairs)  # no events: compiles (or loads) the loop before the clocks start
         old = {sig: signal.signal(sig, self._on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
         last_wall_ckpt = time.monotonic()
         start_wall = time.monotonic() - drv["wall_s"]
         reason = "t_end"
+        stall = Stall(s.n, s.t, int(s.counts[codes.C_EVENTS]))
         try:
             with Progress(self.dir / "log.txt", s.t, t_end if math.isfinite(t_end) else 0.0, quiet) as progress:
                 frame = "co-moving frame" if s.params[codes.P_FRAME_EVERY] > 0 else "lab frame"
                 progress.log(f"granpois {__version__}: {cfg.geometry} N = {s.n}, t = {s.t:.6g} -> "
-                             f"{t_end:.6g}, {frame}, config hash {cfg.hash()}", echo=not quiet)
+                             f"{t_end:.6g}, {frame}, config hash {cfg.hash()}; "
+                             f"{estimate(cfg, observable_shapes(cfg)).summary()}", echo=not quiet)
                 while s.t < t_end and s.counts[codes.C_PAIR] < max_pairs:
                     t_frame = drv["next_frame"] * cfg.frame_dt
                     t_ckpt = drv["next_checkpoint"] * cfg.checkpoint_dt
@@ -214,6 +296,8 @@ class Run:
                     if status >= 10:
                         progress.log(f"engine error: {codes.STATUS_NAMES.get(status)}")
                         self._raise_engine_error(status)
+                    if stall.stuck(s.t, int(s.counts[codes.C_EVENTS])):
+                        self._fail(stall.message())
                     if status == codes.ST_REACHED:
                         if t_stop == t_frame:
                             self._write_frame(t_stop)
@@ -238,7 +322,8 @@ class Run:
                         progress.log(f"{name} at t = {s.t:.6g}: checkpoint written; continue with "
                                      f"`granpois resume {self.dir}`")
                         raise Interrupted(name)
-                    progress.update(s.t, int(s.counts[codes.C_EVENTS]), lambda: self.observables(s.t)["kinetic_energy"])
+                    progress.update(s.t, int(s.counts[codes.C_EVENTS]),
+                                    lambda: 2.0 * s.kinetic_energy_at(s.t) / (s.dim * s.n))  # energy.csv's E
                 if s.t >= t_end and (drv["next_frame"] - 1) * cfg.frame_dt != s.t:
                     self._write_frame(s.t)  # t_end is not on the frame grid: end with a frame anyway
                 drv["finished"] = 1
@@ -247,10 +332,19 @@ class Run:
                 progress.log(f"finished ({reason}) at t = {s.t:.6g}: {int(s.counts[codes.C_EVENTS])} events, "
                              f"{int(s.counts[codes.C_PAIR])} pair and {int(s.counts[codes.C_WALL])} wall collisions, "
                              f"{wall:.1f} s wall", echo=not quiet)
+        except OSError as exc:
+            if isinstance(exc, GranpoisError):
+                raise
+            raise GranpoisError(f"{self.dir}: writing failed ({exc.strerror or exc}); the last checkpoint "
+                                f"(t = {self._t_saved:.6g}) is kept: free space or fix the file system, then "
+                                f"`granpois resume {self.dir}`") from None
         finally:
             for sig, handler in old.items():
                 signal.signal(sig, handler)
-            self.flush_frames()  # after an engine error too: the frames before it are good
+            try:
+                self.flush_frames()  # after an engine error too: the frames before it are good
+            except OSError:
+                pass  # the failure above: a resume writes these frames again
         return reason
 
     def _save(self, start_wall: float) -> None:
@@ -260,5 +354,107 @@ class Run:
     def extend_to(self, t_end: float) -> None:
         """Make t_end the run's new end (config.toml records it; the physics hash is unchanged)."""
         self.config = self.config.replace(t_end=float(t_end))
-        (self.dir / "config.toml").write_text(self.config.to_toml())
+        atomic_write_text(self.dir / "config.toml", self.config.to_toml())
         self.driver["finished"] = 0
+
+    def close(self) -> None:
+        """Give up the run directory's lock (a Run also does when it is garbage-collected)."""
+        self.lock.release()
+
+
+class Stall:
+    """The driver's guard against simulated time that stops advancing, whatever stopped it (the
+    kernels' collapse guard catches one particle's collisions bunching up; this catches the whole
+    run's time). Events are counted in windows of stall_events(n): a window in which t did not
+    advance at all, or advanced STALL_RATE_JUMP times slower per event than in the window before,
+    is `stuck` (no physical change of a run's event rate is that sudden)."""
+
+    def __init__(self, n: int, t: float, events: int):
+        self.limit = stall_events(n)
+        # the window's start; events per unit time before it (the run's mean so far, at first)
+        self.t, self.events, self.rate = t, events, events / t if t > 0 else math.nan
+        self.why = ""
+
+    def stuck(self, t: float, events: int) -> bool:
+        done = events - self.events
+        if done < self.limit:
+            return False
+        dt = t - self.t
+        rate = done / dt if dt > 0 else math.inf
+        if not dt > 0:
+            self.why = f"simulation time stuck at t = {t:.12g} for {done} events"
+        elif rate > STALL_RATE_JUMP * self.rate:
+            self.why = (f"simulation time nearly stuck at t = {t:.12g}: {done} events advanced it by {dt:.3g} "
+                        f"({rate:.3g} events per unit time, {self.rate:.3g} before)")
+        self.t, self.events, self.rate = t, events, rate
+        return bool(self.why)
+
+    def message(self) -> str:
+        return self.why + (": the state cannot advance (non-finite or inconsistent values, or a collapse the "
+                           "TC model does not catch)")
+
+
+def stall_events(n: int) -> int:
+    """Events without t advancing that stop a run: STALL_EVENTS_MIN, or STALL_EVENTS_PER_N per particle."""
+    return max(STALL_EVENTS_MIN, STALL_EVENTS_PER_N * n)
+
+
+def announce_compile() -> None:
+    """Say so on stderr when the engine's kernels are not in numba's cache for this machine (the
+    first run after an install or an engine change compiles them, which takes a while)."""
+    if engine_cold():
+        print(COMPILE_NOTE, file=sys.stderr, flush=True)
+
+
+def engine_cold() -> bool:
+    """True if the event loop, the predictions or the state check have no cached machine code for
+    this CPU. Reads numba's cache index (numba internals: if they change, False, and nothing is said)."""
+    from .engine import loop
+    from .integrity_scan import scan_state
+
+    for dispatcher in (loop.run_events, loop.predict_all, scan_state):
+        try:
+            magic = dispatcher.targetctx.codegen().magic_tuple()
+            index = dispatcher._cache._cache_file._load_index()
+        except Exception:  # noqa: BLE001 - a numba without these internals: no announcement
+            return False
+        if not any(key[1] == magic for key in index):
+            return True
+    return False
+
+
+def _refuse_edited_config(run_dir: Path, config: Config, saved_toml: str) -> None:
+    """ConfigError naming the keys of config.toml that differ from the config the checkpoint was
+    written with (before checkpoint schema 5: run.h5's), but for RESUME_MAY_CHANGE."""
+    from .config import from_dict, tomllib
+
+    if not saved_toml:
+        import h5py
+
+        try:
+            with h5py.File(run_dir / "run.h5", "r", locking=False) as f:
+                saved_toml = str(f["parameters"].attrs["config_toml"])
+        except (OSError, KeyError):
+            return
+    saved = from_dict(tomllib.loads(saved_toml), source="checkpoint").to_dict()
+    now = config.to_dict()
+    changed = [f"{key} = {now[key]!r} (the run's: {saved[key]!r})" for key in now
+               if key not in RESUME_MAY_CHANGE and now[key] != saved[key]]
+    if changed:
+        raise ConfigError(f"{run_dir / 'config.toml'}: edited since the run started: {'; '.join(changed)}; put the "
+                          f"run's values back to resume it (only {', '.join(RESUME_MAY_CHANGE)} may change), or "
+                          f"start a new run")
+
+
+def _warn(run_dir: Path, warnings: list[str]) -> None:
+    """Each warning on stderr and in log.txt."""
+    for text in warnings:
+        append_log(run_dir / "log.txt", f"warning: {text}")
+        print(f"granpois: warning: {text}", file=sys.stderr, flush=True)
+
+
+def _has_outputs(run_dir: Path) -> bool:
+    """True if run_dir holds anything but its lock file."""
+    from .io.lock import NAME
+
+    return run_dir.is_dir() and any(path.name != NAME for path in run_dir.iterdir())
