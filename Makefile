@@ -63,7 +63,8 @@ speed-error: $(STAMP)
 
 ## bench-lammps: granpois beside LAMMPS granular (soft-sphere DEM, PyPI wheel) on the same scenes: CPU to a 1 %
 ## error and DEM's bias at three stiffnesses; sets up its own .venv-lammps (wheels lammps, mpich); into
-## bench/results/lammps.*, docs/lammps_speed_error.png and docs/lammps.md (about 10 minutes)
+## bench/results/lammps.*, docs/lammps_speed_error.png and docs/lammps.md (about 10 minutes of CPU on one core;
+## 20-30 minutes on the shared 2-core machine at load 6-9)
 LMP_VENV := .venv-lammps
 LMP_STAMP := $(LMP_VENV)/.installed
 $(LMP_STAMP): pyproject.toml

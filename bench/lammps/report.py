@@ -56,6 +56,17 @@ def wall_table(s: dict) -> list[str]:
     return lines
 
 
+def headline(data: dict) -> str:
+    """The CPU multiple at the stiffest contacts, over every scene and key quantity."""
+    h = data["hcs"]
+    r = [h["lammps"][-1]["zeta"]["cpu_1pct"] / h["granpois"]["zeta"]["cpu_1pct"]]
+    for s in data["wall_scenes"].values():
+        r += [s["lammps"][-1]["key"][k]["cpu_1pct"] / s["granpois"]["key"][k]["cpu_1pct"] for k in KEY]
+    return (f"In one line: at the stiffest contacts, t_c/t_free = {data['stiffness'][-1]:g}, where DEM's biases here "
+            f"are about 1 % or less, LAMMPS needs {min(r):.0f} to {max(r):.0f} times granpois' CPU to bring the same "
+            "quantity to a 1 % standard error (one core each).")
+
+
 def cost_ratios(data: dict) -> list[str]:
     """The CPU to 1 % of LAMMPS over granpois', per quantity and stiffness."""
     out = []
@@ -91,8 +102,26 @@ def bias_lines(data: dict) -> list[str]:
         line(f"HCS, {q}", h["lammps"], lambda e, q=q: e["vs_granpois"][q])
     for name, s in data["wall_scenes"].items():
         for k, label in KEY.items():
-            line(f"{name}, {label}", s["lammps"], lambda e, k=k: e["vs_granpois"][k])
+            if "seed_check" in s:  # against the seeds' mean, errors scaled by the measured factor
+                dem = s["seed_check"]["key"][k]["dem"]
+                line(f"{name}, {label} (against granpois' {len(s['seed_check']['seeds'])} seeds)", dem, lambda d: d)
+            else:
+                line(f"{name}, {label}", s["lammps"], lambda e, k=k: e["vs_granpois"][k])
     return out
+
+
+def seed_lines(sc: dict) -> list[str]:
+    lines = [f"The error bars checked directly: granpois run with seeds {', '.join(map(str, sc['seeds']))} (the same length "
+             "each). sd / SE is the spread of one run's value over its rms jackknife SE (> 1: the jackknife "
+             "underestimates); the last columns are DEM's difference from the seeds' mean in combined errors: DEM's "
+             "jackknife SE times max(1, sd / SE), and the seeds' SE of the mean for granpois.", "",
+             "| quantity | granpois seeds: mean ± sd | rms jackknife SE | sd / SE | " + " | ".join(
+                 f"DEM {d['stiffness']:g}" for d in next(iter(sc["key"].values()))["dem"]) + " |",
+             "|---|---|---|---|" + "---|" * len(next(iter(sc["key"].values()))["dem"])]
+    for k, v in sc["key"].items():
+        lines.append(f"| {k} | {v['mean']:.4g} ± {v['sd']:.2g} | {v['jackknife_se']:.2g} | {v['ratio']:.2f} | " + " | ".join(
+            f"{d['rel'] * 100:+.2f} % ({d['z']:+.1f} σ)" for d in v["dem"]) + " |")
+    return lines
 
 
 def restitution_lines(data: dict) -> list[str]:
@@ -193,6 +222,8 @@ def render(data: dict) -> str:
                   "CPU to 1 %: (SE/1 %)² times the CPU of the measured run. χ²/bin: the mean over bins of the squared "
                   "difference of the profile from granpois' in combined errors (≈ 1 when they agree).", ""]
         lines += wall_table(s)
+        if "seed_check" in s:
+            lines += [""] + seed_lines(s["seed_check"])
         warned = [("granpois" if e is g else f"LAMMPS {e['stiffness']:g}") for e in [g] + s["lammps"]
                   if any("too short for the blocking criterion" in w for w in e["warnings"])]
         if warned:
@@ -206,7 +237,7 @@ def render(data: dict) -> str:
               "Relative standard error against CPU seconds (one core): granpois in black, LAMMPS one colour per "
               "stiffness. Channel points are the rms jackknife errors of 1, 2, 4 and 8 disjoint windows of the "
               "measured run; lines are a/√CPU through the whole run; the dashed line is 1 %.", "",
-              "## What the numbers say", "",
+              "## What the numbers say", "", headline(data), "",
               "DEM minus granpois, relative, at t_c/t_free = " + " → ".join(f"{s:g}" for s in data["stiffness"]) + ":", ""]
     lines += bias_lines(data)
     lines += ["", "CPU to a 1 % standard error, LAMMPS over granpois (the bias above not included):", ""]
@@ -217,8 +248,8 @@ def render(data: dict) -> str:
 
 INTERPRETATION = """\
 What this means for a user. Two things add up against DEM in these scenes. Its cost per unit of simulated time
-grows as √k_n (the time step follows t_c; the "CPU ms per unit time" columns grow about 3x per step of √10 in
-t_c), while an event-driven code pays per collision whatever the stiffness. And its soft contacts move the
+grows as √k_n (the time step follows t_c; the "CPU ms per unit time" columns grow 2.5-3x for each factor √10
+in t_c, where √10 ≈ 3.2 is the ideal), while an event-driven code pays per collision whatever the stiffness. And its soft contacts move the
 answer: the "vs granpois" columns are DEM's systematic error. In the HCS the cooling coefficient falls short
 roughly in proportion to t_c/t_free (a particle in contact is not free to collide with another, so fewer
 collisions dissipate per unit time) while the kurtosis does not move; in the flows the centre temperature
@@ -226,11 +257,15 @@ comes out high by several percent at t_c/t_free = 0.1. A DEM user must therefore
 the bias is below the error they want, and pay its time step: for a 1 % answer here that is t_c/t_free ≈ 0.01,
 where LAMMPS needs the CPU multiples listed above for its statistical error alone, on one core each.
 
-A difference that does not shrink from the middle stiffness to the stiffest (flagged above) is not the
-softness of the contacts: the suite does not explain it. The single impacts match (e_n, e_w and β_w measured in
-LAMMPS above), the two codes start from the same particles and go through the same estimator; what remains is
-the error bars, which `granpois bin` warns may be underestimates where its window is short, and the wall model
-(β_w = 0 run as −0.001, e_w = 1 as 0.9999).
+The error bars matter as much as the biases. Against one granpois run alone (the scene tables), the channel's
+slip velocity seemed not to converge between the two stiffest contacts; five granpois seeds show why: the spread
+of one run's slip exceeds its jackknife error (sd / SE in the seed table; the window is short for the mean
+flow's correlation, as `granpois bin` warns), and against the seeds' mean, with errors scaled accordingly, DEM's
+slip is within about 1 σ at the two stiffest, with errors of a few percent: a longer LAMMPS run would be needed
+to resolve a bias of that size. A difference still flagged above as not shrinking is not explained by this
+suite; the single impacts match (e_n, e_w and β_w measured in LAMMPS above), the two codes start from the same
+particles and go through the same estimator, and the wall model differs only as stated (β_w = 0 run as −0.001,
+e_w = 1 as 0.9999).
 
 LAMMPS' OPENMP build on both cores did not help on this shared machine: with the cores oversubscribed by
 other processes, two threads that meet at a barrier every step wait for each other, and a step of a few

@@ -300,6 +300,42 @@ def wall_scene(name: str, spec: dict, log) -> dict:
     return out
 
 
+SEEDS = (1, 2, 3, 4, 5)
+
+
+def seed_check(name: str, spec: dict, scene: dict) -> dict:
+    """granpois over SEEDS (independent runs of the same length): the spread of one run's key quantities
+    against its jackknife SE, a direct test of the error bars; and DEM's difference from the seeds' mean
+    with both codes' jackknife errors scaled by that measured factor."""
+    from granpois.simulation import Run
+
+    slug = name.replace(" ", "_")
+    t0, t1 = spec["t_from"], spec["t_from"] + spec["measure_granpois"]
+    runs = []
+    for seed in SEEDS:
+        run = Run.create(wall_config({**spec, "set": {**spec["set"], "seed": seed}}, t1), RUNS / f"{slug}_seed{seed}", force=True)
+        run.advance(t_end=t1, quiet=True)
+        res = bin_run(run.dir, t0)
+        runs.append({"seed": seed, **{k: (res.whole[k], res.whole_err[k]) for k in KEY}})
+    out = {"seeds": list(SEEDS), "key": {}}
+    for k in KEY:
+        x = np.array([r[k][0] for r in runs])
+        se = float(np.sqrt(np.mean([r[k][1] ** 2 for r in runs])))
+        sd = float(np.std(x, ddof=1))
+        ratio = sd / se
+        factor = max(1.0, ratio)  # never shrink the jackknife errors on five seeds' word
+        mean = float(x.mean())
+        dem = []
+        for e in scene["lammps"]:
+            v = e["key"][k]
+            comb = math.hypot(factor * v["se"], sd / math.sqrt(len(x)))
+            dem.append({"stiffness": e["stiffness"], "rel": v["value"] / mean - 1.0, "rel_err": comb / abs(mean),
+                        "z": (v["value"] - mean) / comb})
+        out["key"][k] = {"values": x.tolist(), "mean": mean, "sd": sd, "jackknife_se": se, "ratio": ratio,
+                         "factor": factor, "dem": dem}
+    return out
+
+
 WALL_ANGLES = (5.0, 20.0, 35.0, 50.0, 65.0, 80.0)
 
 

@@ -65,6 +65,15 @@ def csv_rows(data: dict) -> list[dict]:
     return rows
 
 
+def add_seed_checks(data: dict) -> None:
+    """granpois over several seeds per wall scene (bench.lammps.scenes.seed_check), into data."""
+    for name, spec in scenes.WALL_SCENES.items():
+        scene = data["wall_scenes"][name]
+        scene["seed_check"] = scenes.seed_check(name, spec, scene)
+        log(f"  {name}, granpois over {len(scenes.SEEDS)} seeds: " + ", ".join(
+            f"{k} sd/jackknife = {v['ratio']:.2f}" for k, v in scene["seed_check"]["key"].items()))
+
+
 def rerender() -> None:
     """docs/lammps.md and the figure again from bench/results/lammps.json (measures nothing)."""
     import json
@@ -83,6 +92,15 @@ def main() -> None:
     if sys.argv[1:] == ["--report"]:
         rerender()
         return
+    if sys.argv[1:] == ["--seeds"]:  # the seed check alone, into the existing results
+        import json
+
+        path = results.RESULTS_DIR / "lammps.json"
+        data = json.loads(path.read_text())
+        add_seed_checks(data)
+        results.save("lammps", data, csv_rows(data))
+        rerender()
+        return
     info = machine.describe()
     tick = time.monotonic()
     data = {"machine": info, "lammps": driver.version(), "stiffness": list(scenes.STIFFNESS)}
@@ -98,6 +116,7 @@ def main() -> None:
     for name, spec in scenes.WALL_SCENES.items():
         log(f"{name}:")
         data["wall_scenes"][name] = scenes.wall_scene(name, spec, log)
+    add_seed_checks(data)
     if data["lammps"]["openmp"]:
         s = data["wall_scenes"][OMP_SCENE]
         data["omp"] = {"scene": OMP_SCENE, **scenes.omp_rates(OMP_SCENE.replace(" ", "_"), scenes.WALL_SCENES[OMP_SCENE],
