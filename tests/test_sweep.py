@@ -22,6 +22,7 @@ from click.testing import CliRunner
 from granpois import sweep as sw
 from granpois.cli import main
 from granpois.errors import ConfigError, RunDirError
+from granpois.io.lock import DirLock
 
 pytestmark = pytest.mark.skipif(shutil.which("make") is None, reason="needs make")
 
@@ -403,8 +404,7 @@ def test_a_collapsing_point_fails_alone_and_make_ends_with_one_summary_line(tmp_
 def test_one_process_per_point(tmp_path):
     out = tmp_path / "sw"
     sw.expand(sw.read(write(tmp_path, TINY + "[sweep]\ne_n = [0.9]\n")), out)
-    lock = sw.Lock(out / "e_n=0.9")
-    assert lock.acquire()
+    lock = DirLock(out / "e_n=0.9").acquire()
     try:
         assert sw.status(out)[0].state == "running"
         r = granpois("sweep-point", out / "e_n=0.9")

@@ -44,8 +44,8 @@ from .collect import PointStatus, collect, flatten_summary, point_status, status
 from .expand import Expansion, default_granpois_cmd, expand, makefile, read_sweep_dir
 from .point import run_point
 from .spec import Axis, Point, Sweep, format_value, read
-from .state import Lock, is_locked, read_state, write_state
+from .state import is_locked, read_state, write_state
 
-__all__ = ["Axis", "Expansion", "Lock", "Point", "PointStatus", "Sweep", "collect", "default_granpois_cmd",
+__all__ = ["Axis", "Expansion", "Point", "PointStatus", "Sweep", "collect", "default_granpois_cmd",
            "expand", "flatten_summary", "format_value", "is_locked", "makefile", "point_status", "read",
            "read_state", "read_sweep_dir", "run_point", "status", "summary_line", "write_state"]

@@ -19,8 +19,9 @@ from pathlib import Path
 from .. import config as _config
 from ..analysis import registry
 from ..errors import EXIT_DONE, EXIT_FAILED, EXIT_INTERRUPTED, EXIT_USAGE, ConfigError, RunDirError
+from ..io.lock import DirLock
 from .expand import read_sweep_dir
-from .state import Lock, analysis_done, now, read_state, signature, slurm_id, text_hash, write_state
+from .state import analysis_done, now, read_state, signature, slurm_id, text_hash, write_state
 
 
 class _Stop(Exception):
@@ -89,9 +90,11 @@ def run_point(point_dir: str | Path, retry: bool = False, analyses: dict | None 
         analyses = doc.get("analyses", {"bin": ""})
     real_stderr = sys.stderr
     say = lambda text: print(f"[{name}] {text}", file=real_stderr, flush=True)  # noqa: E731
-    lock = Lock(point_dir)
-    if not lock.acquire():
-        say("another process is working on this point; skipped (exit 75: try again later)")
+    lock = DirLock(point_dir)
+    try:
+        lock.acquire(wait_s=2.0)  # `status` probes the lock for an instant: wait that out
+    except RunDirError as exc:
+        say(f"another process is working on this point ({exc}); skipped (exit 75: try again later)")
         return EXIT_INTERRUPTED
     old_handlers = {}
     received = []

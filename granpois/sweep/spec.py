@@ -21,7 +21,6 @@ INDEX = "index.csv"
 SWEEP_FILE = "sweep.toml"
 MAKEFILE = "Makefile"
 STATE_FILE = "point.toml"
-LOCK_FILE = "point.lock"
 COLLECT_FILE = "collect.csv"
 ANALYSES = {name: a.summary for name, a in registry.ANALYSES.items()}  # name -> the file that marks it done
 EXTENDABLE = ("t_end", "collisions_per_particle")  # `--extend` lets these grow in an existing point

@@ -1,7 +1,8 @@
 """The state of one sweep point: point.toml (what ran, when, how it ended), its lock, its file signatures.
 
-point.toml is rewritten atomically at every step of `run_point`; point.lock is held (flock) by the one
-process working on the point, so `status` can tell a running point from one whose process is gone.
+point.toml is rewritten atomically at every step of `run_point`; the point's run-directory lock (io.lock)
+is held by the one process working on the point, so `status` can tell a running point from one whose
+process is gone.
 """
 
 from __future__ import annotations
@@ -12,7 +13,8 @@ from pathlib import Path
 
 from ..config import tomllib
 from ..io.files import atomic_write_text
-from .spec import ANALYSES, LOCK_FILE, STATE_FILE
+from ..io.lock import holder
+from .spec import ANALYSES, STATE_FILE
 
 
 def read_state(point_dir: Path) -> dict:
@@ -56,52 +58,10 @@ def text_hash(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()[:16]
 
 
-class Lock:
-    """An exclusive flock on point.lock: one process works on a point at a time (Linux maps flock to NFS
-    locks, so this holds across the nodes of a cluster too); released when the process ends, however."""
-
-    def __init__(self, point_dir: Path):
-        self.path = Path(point_dir) / LOCK_FILE
-        self.fd = None
-
-    def acquire(self, wait_s: float = 2.0) -> bool:
-        import fcntl
-
-        self.fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
-        deadline = time.monotonic() + wait_s  # `status` takes a shared lock for an instant: wait it out
-        while True:
-            try:
-                fcntl.flock(self.fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-                return True
-            except OSError:
-                if time.monotonic() > deadline:
-                    os.close(self.fd)
-                    self.fd = None
-                    return False
-                time.sleep(0.05)
-
-    def release(self) -> None:
-        if self.fd is not None:
-            os.close(self.fd)
-            self.fd = None
-
-
 def is_locked(point_dir: Path) -> bool:
-    """True if some process holds the point's lock (a runner is working on it)."""
-    import fcntl
-
-    path = Path(point_dir) / LOCK_FILE
-    try:
-        fd = os.open(path, os.O_RDONLY)
-    except FileNotFoundError:
-        return False
-    try:
-        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
-        return False
-    except OSError:
-        return True
-    finally:
-        os.close(fd)
+    """True if some process holds the point's lock (a runner is working on it): the run directory's
+    own lock (io.lock), which the point runner and the run it starts share."""
+    return holder(point_dir) is not None
 
 
 def slurm_id() -> str | None:
