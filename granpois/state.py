@@ -15,7 +15,7 @@ import numpy as np
 
 from .config import Config
 from .engine import codes
-from .engine.bundles import ARRAYS, CALENDAR_ARRAYS, State, build
+from .engine.bundles import ARRAYS, State, build
 from .errors import ConfigError
 
 # Numerical guards (docs/engine.md): collisions deeper than OVERLAP_TOL are an error; a particle with
@@ -28,9 +28,6 @@ LATTICE_GAP = 1e-6  # smallest lattice spacing is 1 + this (no contact at t = 0)
 SORT_MIN_N = 4096  # below this the particle table fits in L2 and renumbering buys nothing
 SORT_EVENTS_PER_PARTICLE = 20
 FRAME_CHECK_MIN_EVENTS = 1000  # a check of the co-moving frame costs O(N): at most one per N events
-
-CALENDAR = CALENDAR_ARRAYS  # the calendar's arrays (engine/calendar.py), by name
-
 
 HUGE_PAGE = 1 << 21  # bytes in an x86-64 transparent huge page
 LINE = 64  # bytes in a cache line

@@ -18,7 +18,7 @@ from granpois.config import from_dict
 from granpois.engine import codes
 from granpois.engine.loop import advance, predict_all
 from granpois.simulation import Run
-from granpois.state import CALENDAR, initial_system
+from granpois.state import initial_system
 from granpois.testing import event_log
 
 # (keys, run length: ~2 collisions per particle); the same cells in both frames (cell_aspect 1)
@@ -123,51 +123,20 @@ def test_cutting_a_run_into_calls_changes_nothing():
         np.testing.assert_array_equal(getattr(whole, name), getattr(cut, name), err_msg=name)
 
 
-def test_a_version_1_checkpoint_resumes_in_the_lab_frame(tmp_path):
-    cfg = from_dict({**CASES["channel"][0], "reference_frame": "lab", "t_end": 2.0, "frame_dt": 1.0})
-    run = Run.create(cfg, tmp_path / "r")
-    run.advance(t_end=1.0, quiet=True)
-    path = tmp_path / "r" / "checkpoint.h5"
-    expected = {name: array.copy() for name, array in run.system.arrays().items()}
-    with h5py.File(path, "r+") as f:  # rewrite it as version 1 wrote it: no room for the frame, one candidate
-        f.attrs["schema_version"] = 1
-        state = f["state"]
-        for name, keep in (("acc", np.r_[0:codes.A_UFRAME, codes.NACC:len(expected["acc"])]),
-                           ("counts", slice(0, codes.C_FRAME_AT)), ("params", slice(0, codes.P_FRAME_EVERY)),
-                           ("ev", np.s_[:, :codes.EV_C2PARTNER]), ("cand_t", np.s_[:, 0])):
-            data = state[name][()][keep]
-            del state[name]
-            state.create_dataset(name, data=data)
-        _as_version_3_calendar(state, expected["event_t"])
-    # the runner-up candidates are not known to version 1 (or 2): -inf, no partner
-    expected["cand_t"][:, 1] = -np.inf
-    expected["ev"][:, codes.EV_C2PARTNER], expected["ev"][:, codes.EV_C2PCOUNT] = -1, 0
-    loaded = Run.open(tmp_path / "r").system
-    for name, array in expected.items():
-        if name == "event_t" or name not in CALENDAR:  # the rest of the calendar is rebuilt from the times
-            np.testing.assert_array_equal(getattr(loaded, name), array, err_msg=name)
+def test_a_checkpoint_from_before_the_first_release_is_refused_in_one_line(tmp_path):
+    """Checkpoint schemas 1-3 (a binary heap, one pair candidate, no co-moving frame) predate 0.1.0
+    and are not read: resume names the file, its version and the versions it reads."""
+    from granpois.errors import RunDirError
+    from granpois.io import checkpoint
 
-
-def _as_version_3_calendar(state, event_t):
-    """Replace the calendar of a checkpoint's state group by the one binary heap over all particles
-    that versions 1 to 3 kept."""
-    order = np.argsort(event_t)  # a sorted array is a valid heap
-    for name in CALENDAR:
-        del state[name]
-    state.create_dataset("heap_key", data=event_t[order])
-    state.create_dataset("heap_id", data=order)
-    state.create_dataset("heap_pos", data=np.argsort(order))
-
-
-def test_a_version_3_checkpoint_runs_the_same_events_in_the_same_order(tmp_path):
     cfg = from_dict({**CASES["channel"][0], "t_end": 2.0, "frame_dt": 1.0})
     run = Run.create(cfg, tmp_path / "r")
     run.advance(t_end=1.0, quiet=True)
-    with h5py.File(tmp_path / "r" / "checkpoint.h5", "r+") as f:
-        f.attrs["schema_version"] = 3
-        _as_version_3_calendar(f["state"], run.system.event_t)
-    loaded = Run.open(tmp_path / "r").system
-    for system in (run.system, loaded):
-        advance(system.state, math.inf, 20000, 2**62)
-    for name in ("P", "counts", "event_t", "ncoll", "acc"):
-        np.testing.assert_array_equal(getattr(loaded, name), getattr(run.system, name), err_msg=name)
+    del run
+    for name in (checkpoint.NAME, checkpoint.PREV):
+        if (tmp_path / "r" / name).exists():
+            with h5py.File(tmp_path / "r" / name, "r+") as f:
+                f.attrs["schema_version"] = 3
+    with pytest.raises(RunDirError, match=r"checkpoint schema version 3, from before granpois 0\.1\.0; this "
+                                          r"granpois reads versions 4 to 5"):
+        Run.open(tmp_path / "r")

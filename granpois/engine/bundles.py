@@ -30,7 +30,6 @@ Ledgers = namedtuple("Ledgers", ["params", "acc", "counts", "info", "log"])
 State = namedtuple("State", ["particles", "cells", "calendar", "geometry", "ledgers"])
 
 BUNDLES = {"particles": Particles, "cells": Cells, "calendar": Calendar, "geometry": Geometry, "ledgers": Ledgers}
-CALENDAR_ARRAYS = Calendar._fields
 ARRAYS = tuple(name for bundle in BUNDLES.values() for name in bundle._fields if name != "dim")
 
 

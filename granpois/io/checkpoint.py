@@ -17,18 +17,16 @@ import numpy as np
 
 from .. import __version__
 from ..engine import codes
-from ..engine.bundles import Calendar
 from ..errors import RunDirError
 from ..integrity import InvalidState, check
-from ..state import ARRAYS, CALENDAR, System, pack
+from ..state import ARRAYS, System, pack
 from .checksums import FILTERS, DamagedData, read as read_dataset
 
 SCHEMA = "granpois-checkpoint"
-# 2: the co-moving frame (acc, counts, params grew); 3: pair runner-ups; 4: the bucket calendar;
-# 5: every dataset checksummed (fletcher32, io/checksums.py), the run's config.toml as an attribute.
-# Older ones are upgraded on read.
+# 4: the bucket calendar (granpois 0.1.0); 5: every dataset checksummed (fletcher32, io/checksums.py),
+# the run's config.toml as an attribute. Versions 1-3 came before any release and are not read.
 SCHEMA_VERSION = 5
-V3_CALENDAR = ("heap_key", "heap_id", "heap_pos")
+OLDEST_READ = 4
 NAME = "checkpoint.h5"
 CHUNK_BYTES = 64 * 2**20
 PREV = "checkpoint.prev.h5"
@@ -73,49 +71,15 @@ def _chunks(array: np.ndarray):
     return (max(1, min(array.shape[0], CHUNK_BYTES // row)),) + array.shape[1:]
 
 
-def _upgrade_v1(arrays: dict) -> None:
-    """A version-1 state in the lab frame: room for the frame in acc, counts and params (all zero:
-    the lab frame, never checked), so the run goes on exactly as it would have."""
-    v1_nacc = codes.A_UFRAME
-    arrays["acc"] = np.insert(arrays["acc"], v1_nacc, np.zeros(codes.NACC - v1_nacc))
-    arrays["counts"] = np.append(arrays["counts"], np.zeros(codes.NCOUNTS - len(arrays["counts"]), dtype=np.int64))
-    arrays["params"] = np.append(arrays["params"], np.zeros(codes.NPARAMS - len(arrays["params"])))
-
-
-def _upgrade_v2(arrays: dict) -> None:
-    """A version-2 state kept one pair candidate per particle: its runner-up is not known (-inf),
-    so its next stale event scans, as version 2 did."""
-    n = len(arrays["cand_t"])
-    arrays["cand_t"] = np.stack([arrays["cand_t"], np.full(n, -np.inf)], axis=1)
-    arrays["ev"] = np.hstack([arrays["ev"], np.tile(np.array([-1, 0], dtype=np.int64), (n, 1))])
-
-
-def _upgrade_v3(arrays: dict) -> None:
-    """A version-3 state kept one binary heap over all particles: each particle's time is its key
-    there, and the bucket calendar is built from those times (the same events in the same order)."""
-    from ..engine.calendar import cal_build, new_calendar
-
-    heap_key, heap_id = arrays.pop("heap_key"), arrays.pop("heap_id")
-    del arrays["heap_pos"]
-    calendar = new_calendar(len(heap_key))
-    calendar["event_t"][heap_id] = heap_key
-    cal_build(Calendar(**calendar))
-    arrays.update(calendar)
-
-
 def _read_one(path: Path) -> tuple[System, dict, str]:
     with h5py.File(path, "r") as f:
         if f.attrs.get("schema") != SCHEMA:
             raise RunDirError(f"{path}: not a granpois checkpoint")
         version = int(f.attrs.get("schema_version", 1))
-        names = ARRAYS if version >= 4 else [n for n in ARRAYS if n not in CALENDAR] + list(V3_CALENDAR)
-        arrays = {name: read_dataset(f["state"][name]) for name in names}
-        if version < 2:
-            _upgrade_v1(arrays)
-        if version < 3:
-            _upgrade_v2(arrays)
-        if version < 4:
-            _upgrade_v3(arrays)
+        if version < OLDEST_READ:
+            raise RunDirError(f"{path}: checkpoint schema version {version}, from before granpois 0.1.0; this "
+                              f"granpois reads versions {OLDEST_READ} to {SCHEMA_VERSION} (start the run afresh)")
+        arrays = {name: read_dataset(f["state"][name]) for name in ARRAYS}
         driver = {key: (value.item() if isinstance(value, np.generic) else value)
                   for key, value in f["driver"].attrs.items()}
         dim = int(f.attrs["dim"])
