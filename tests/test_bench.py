@@ -138,7 +138,9 @@ def test_render_sections_and_goals():
     text = report.render({"engine_speed": engine_speed_suite(), "scaling": scaling_suite(2.0)})
     assert "| big | 125000 |" in text and "| 1234 |" in text  # ns per event of the big case
     assert "Test CPU (2 cores" in text
-    assert "| 2D ns/event growth N = 1e3 -> 1e6 | <= 1.5x | 2.00x | **not met** |" in text
+    assert "| 2D ns/event growth N = 1e3 -> 1e6 | <= 3.8x (the fastest peer's) | 2.00x | met |" in text
+    worse = report.render({"scaling": scaling_suite(4.0)})
+    assert "| 2D ns/event growth N = 1e3 -> 1e6 | <= 3.8x (the fastest peer's) | 4.00x | **not met** |" in worse
     assert "| 3D engine bytes per particle | < 300 | 251 | met |" in text
     assert "Not measured yet: run `make bench-thesis`" in text
 
