@@ -213,7 +213,7 @@ def test_both_checkpoints_damaged_is_one_line_exit_2(tmp_path):
 def test_analyses_name_the_damaged_dataset_and_frames(finished, tmp_path):
     run_dir = copy_run(finished, tmp_path)
     flip_byte(run_dir / "run.h5", "particles/all/position/value", (17, 0, 0))
-    for command in (("bin", "-q"), ("vdf", "-q"), ("spectrum",), ("export", "--format", "xyz")):
+    for command in (("bin", "-q"), ("vdf", "-q"), ("spectrum", "-q"), ("export", "--format", "xyz")):
         one_error_line(granpois(command[0], run_dir, *command[1:]), 2,
                        "run.h5: checksum mismatch in particles/all/position/value", "frames 17 (t = 17)")
     assert granpois("bin", run_dir, "-q", "--from", 20.0).returncode == 0  # a window without the frame reads

@@ -254,7 +254,7 @@ def test_make_runs_every_point_then_does_nothing(tmp_path):
     assert all(r["state"] == "done" and float(r["Q"]) > 0 and float(r["Kn_enskog_mean"]) > 0 for r in rows)
     assert {"Q_err", "y_walls.U_w", "y_low.T_w", "window.t_from"} <= set(rows[0])
 
-    stamps = {f: f.stat().st_mtime_ns for p in points for f in p.iterdir() if f.name != "point.lock"}
+    stamps = {f: f.stat().st_mtime_ns for p in points for f in p.iterdir() if f.name != ".lock"}
     r = make(out)  # finished: nothing is run or rewritten
     assert r.returncode == 0, r.stdout + r.stderr
     assert r.stderr.count("nothing to do") == 4
