@@ -1,12 +1,17 @@
 """The thesis-reproduction tools on synthetic data with known answers: normalised wall slip, power-law
 fits across a sweep, iso-surfaces, multi-slice pattern labels and the findings report."""
 
+import csv
 import math
 
 import numpy as np
 import pytest
+from click.testing import CliRunner
 
-from granpois.analysis import profiles
+from granpois.analysis import output, profiles, stats
+from granpois.cli import main
+from granpois.config import tomllib
+from granpois.sweep import fit as fit_mod
 from test_bin import H, PROFILES, channel, exact_frames, write_run
 
 ROUNDOFF = 1e-10
@@ -49,3 +54,86 @@ def test_normalised_slip_error_is_the_jackknife_of_the_ratio(tmp_path):
     assert r.whole_err["y_low.U_w_over_U0"] == pytest.approx(prop, rel=0.3)
     text = profiles.summary_toml(r, "granpois bin r")
     assert "U_w_over_U0_err" in text and "dUx_dn_over_U0" in text
+
+
+# --- 2. power-law fits across a sweep --------------------------------------------------------------
+def test_power_law_recovers_a_known_exponent_within_its_error():
+    """y = 0.3 x^0.87 with 5 % Gaussian noise on 12 points (x from 0.01 to 0.32, the thesis' range):
+    over 200 noise draws alpha lies within 3 sigma of 0.87 in >= 99 % (Gaussian: 99.7 %), the spread of
+    alpha matches the reported error within 15 % (200 draws: the spread is known to 5 %), and chi^2/dof
+    averages 1 within 0.05 (its mean over 200 x 10 dof has sd 0.022)."""
+    rng = np.random.default_rng(11)
+    x = np.geomspace(0.01, 0.32, 12)
+    alphas, errs, chi2 = [], [], []
+    for _ in range(200):
+        y_true = 0.3 * x**0.87
+        sigma = 0.05 * y_true
+        y = y_true + sigma * rng.normal(size=x.size)
+        f = stats.power_law(x, y, sigma)
+        alphas.append(f.alpha)
+        errs.append(f.alpha_err)
+        chi2.append(f.chi2_dof)
+    alphas, errs = np.array(alphas), np.array(errs)
+    assert np.mean(np.abs(alphas - 0.87) < 3 * errs) >= 0.99
+    assert np.std(alphas, ddof=1) == pytest.approx(np.mean(errs), rel=0.15)
+    assert np.mean(chi2) == pytest.approx(1.0, abs=0.05)
+
+
+def test_power_law_exact_and_bad_input():
+    f = stats.power_law([1.0, 2.0, 4.0, 8.0], [2.0, 2.0 * 2**-0.5, 1.0, 2.0 * 8**-0.5])
+    assert f.alpha == pytest.approx(-0.5, abs=1e-12) and f.A == pytest.approx(2.0, rel=1e-12)
+    assert f.alpha_err == pytest.approx(0.0, abs=1e-10)  # no residual, equal weights: scaled covariance 0
+    with pytest.raises(ValueError, match="x > 0 and y > 0"):
+        stats.power_law([1.0, 2.0], [1.0, -1.0])
+
+
+def fake_sweep(root, points, keys):
+    """A sweep directory as `granpois sweep` writes it (sweep.toml, index.csv) with, per point, a
+    summary.toml holding the given flat numbers (flow and wall values) — no runs."""
+    root.mkdir(parents=True, exist_ok=True)
+    (root / "sweep.toml").write_text(output.toml_text({"keys": list(keys), "analyses": {"bin": ""}}))
+    with open(root / "index.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["index", "name", *keys, "config_hash"])
+        for i, (values, summary) in enumerate(points):
+            name = "_".join(f"{k}={values[k]:g}" for k in keys)
+            w.writerow([i, name, *(values[k] for k in keys), "x"])
+            if summary is None:
+                continue
+            (root / name).mkdir()
+            doc = {"flow": {}, "walls": {}}
+            for k, v in summary.items():
+                wall, _, field = k.rpartition(".")
+                (doc["walls"].setdefault(wall, {}) if wall else doc["flow"])[field] = v
+            (root / name / "summary.toml").write_text(output.toml_text(doc))
+    return root
+
+
+def test_fit_command_on_a_fake_sweep(tmp_path):
+    """Two e_n groups with exponents 0.87 and 0.73 and 2 % noise, 8 widths, one point beyond the range
+    and one without a summary: `granpois fit --by e_n --range` recovers each exponent within 3 sigma,
+    leaves those points out and says why."""
+    rng = np.random.default_rng(5)
+    points = []
+    exps = {0.99: 0.87, 0.9: 0.73}
+    for e_n, a in exps.items():
+        for W in (3.0, 5.0, 10.0, 20.0, 40.0, 80.0, 160.0, 320.0, 1.0):
+            kn = 3.2 / W
+            U = 2.0 * kn**a * (1 + 0.02 * rng.normal())
+            points.append(({"e_n": e_n, "W_d": W}, {"Kn_enskog_mean": kn, "y_walls.U_w": U, "y_walls.U_w_err": 0.02 * U}))
+    points.append(({"e_n": 0.99, "W_d": 640.0}, None))
+    sweep = fake_sweep(tmp_path / "s", points, ("e_n", "W_d"))
+    res = CliRunner().invoke(main, ["fit", str(sweep), "--y", "y_walls.U_w", "--x", "Kn_enskog_mean",
+                                    "--by", "e_n", "--range", "0.005,0.7"])
+    assert res.exit_code == 0, res.output
+    doc = tomllib.loads((sweep / "fit_y_walls.U_w_vs_Kn_enskog_mean.toml").read_text())
+    rows = list(csv.DictReader(l for l in (sweep / "fit_y_walls.U_w_vs_Kn_enskog_mean.csv").open() if not l.startswith("#")))
+    assert len(rows) == 2 and len(doc["fit"]) == 2
+    for r in doc["fit"]:
+        assert abs(r["alpha"] - exps[r["e_n"]]) < 3 * r["alpha_err"], r
+        assert r["n"] == 7 and r["weighted"]  # W = 1 and 3 (Kn = 3.2, 1.07) are outside the range
+        assert any("outside" in s for s in r["skipped"])
+    assert any("no summary yet" in s for s in doc["fit"][0]["skipped"])
+    assert float(rows[0]["alpha"]) == pytest.approx(doc["fit"][0]["alpha"])
+    bad = CliRunner().invoke(main, ["fit", str(sweep), "--y", "nope", "--x", "Kn_enskog_mean"])
+    assert bad.exit_code == 2 and "--y 'nope'" in bad.output

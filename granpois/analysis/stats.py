@@ -13,6 +13,9 @@ Only numpy is imported here.
 
 from __future__ import annotations
 
+import dataclasses
+import math
+
 import numpy as np
 
 
@@ -145,3 +148,38 @@ def slope_at(x: np.ndarray, y: np.ndarray, deg: int, at: float) -> np.ndarray:
     """Derivative at x = at of the least-squares polynomial of degree deg through (x_k, y[..., k]) (equal
     weights); nan for a row holding a nan."""
     return polyfit(np.asarray(x, dtype=np.float64) - at, y, deg)[..., deg - 1]
+
+
+@dataclasses.dataclass(frozen=True)
+class PowerLaw:
+    """y = A x^alpha fitted by `power_law`: coefficients, standard errors, chi^2/dof, points used."""
+
+    A: float
+    A_err: float
+    alpha: float
+    alpha_err: float
+    chi2_dof: float
+    n: int
+
+
+def power_law(x, y, sigma=None) -> PowerLaw:
+    """Weighted least-squares line through (log x, log y): log y = log A + alpha log x, with the errors
+    of log y from sigma_log = sigma / y (first order). Reads positive x, y only (ValueError otherwise, or
+    with fewer than 2 points). With sigma the standard errors are from the weights alone (numpy.polyfit
+    cov="unscaled"), so they assume sigma is right, and chi2_dof (dof = n - 2) says whether it is; without
+    sigma the weights are equal, the covariance is scaled by the residual variance and chi2_dof is nan.
+    A_err = A sigma(log A). With exactly 2 points chi2_dof is nan (and without sigma the errors too)."""
+    x, y = np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64)
+    if len(x) < 2 or np.any(x <= 0) or np.any(y <= 0):
+        raise ValueError(f"power law: needs >= 2 points with x > 0 and y > 0 (got {len(x)} points)")
+    lx, ly = np.log(x), np.log(y)
+    s = None if sigma is None else np.asarray(sigma, dtype=np.float64) / y
+    coef, cov = polyfit(lx, ly, 1, sigma=s if s is not None else np.ones_like(ly), cov=True)
+    alpha, logA = float(coef[0]), float(coef[1])
+    dof = len(x) - 2
+    resid = ly - (alpha * lx + logA)
+    chi2 = float(np.sum((resid / s) ** 2)) / dof if s is not None and dof > 0 else float("nan")
+    if s is None:
+        cov = cov * (float(np.sum(resid**2)) / dof if dof > 0 else float("nan"))
+    A = math.exp(logA)
+    return PowerLaw(A, A * math.sqrt(cov[1, 1]), alpha, math.sqrt(cov[0, 0]), chi2, len(x))

@@ -14,7 +14,7 @@ from .. import __version__
 from .analyses import bin_, spectrum, vdf
 from .plot import export, plot
 from .run import resume, run
-from .sweep import collect, status, sweep, sweep_point
+from .sweep import collect, fit, status, sweep, sweep_point
 from .validate import validate
 
 
@@ -24,5 +24,5 @@ def main():
     """Event-driven simulation of granular Poiseuille flow (inelastic hard disks and spheres)."""
 
 
-for _command in (run, resume, bin_, spectrum, sweep, sweep_point, status, collect, vdf, plot, export, validate):
+for _command in (run, resume, bin_, spectrum, sweep, sweep_point, status, collect, fit, vdf, plot, export, validate):
     main.add_command(_command)

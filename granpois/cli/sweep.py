@@ -153,3 +153,42 @@ def collect(sweep_dir, out, columns):
         click.echo(f"wrote {path}: {n} points, {have} with summary.toml{missing}")
 
     guarded(action)
+
+
+@click.command("fit")
+@click.argument("sweep_dir", type=click.Path(file_okay=False, path_type=Path))
+@click.option("--y", "y", required=True, metavar="KEY", help="The fitted number: a summary.toml name as in "
+              "collect.csv (y_walls.U_w, y_walls.dUx_dn, y_walls.T_w, Q, ...); its <KEY>_err weights the fit.")
+@click.option("--x", "x", required=True, metavar="KEY", help="The abscissa: a swept key (W_d, e_n) or a summary "
+              "number (Kn_enskog_mean, ...).")
+@click.option("--by", metavar="A,B", default="", help="One fit per distinct value of these keys (e.g. e_n).")
+@click.option("--range", "x_range", metavar="LO,HI", help="Only points with LO <= x <= HI (e.g. 0.01,0.32).")
+@click.option("--out", type=click.Path(file_okay=False, path_type=Path), help="Directory for the fit files "
+              "(default SWEEP_DIR).")
+def fit(sweep_dir, y, x, by, x_range, out):
+    """Fit y = A x^alpha across the points of a sweep, in log-log by weighted least squares (sigma_log =
+    sigma/y); writes fit_<y>_vs_<x>.csv and .toml (A, alpha with standard errors, chi^2/dof per group)."""
+    ctx = click.get_current_context()
+
+    def action():
+        from ..errors import ConfigError
+        from ..sweep import fit as fit_mod
+        from .common import command_line
+
+        keys = tuple(k.strip() for k in by.split(",") if k.strip())
+        rng = None
+        if x_range:
+            try:
+                lo, hi = (float(v) for v in x_range.split(","))
+            except ValueError:
+                raise ConfigError(f"--range {x_range!r}: allowed: LO,HI (two numbers)") from None
+            rng = (lo, hi)
+        results = fit_mod.fit_rows(fit_mod.point_rows(sweep_dir), y, x, keys, rng)
+        paths = fit_mod.write_fit(sweep_dir, results, y, x, keys, command_line(ctx), out)
+        for r in results:
+            group = ", ".join(f"{k} = {r[k]}" for k in keys)
+            click.echo((f"{group}: " if group else "") + f"alpha = {r['alpha']:.4g} +- {r['alpha_err']:.2g}, "
+                       f"A = {r['A']:.4g} +- {r['A_err']:.2g}, chi2/dof = {r['chi2_dof']:.3g} ({r['n']} points)")
+        click.echo(f"wrote {paths[0]} and {paths[1].name}", err=True)
+
+    guarded(action)
