@@ -1,7 +1,8 @@
 """Optional dependencies (the package's extras): imported on demand, or a message saying how to get them.
 
 The core (run, resume, bin, vdf, spectrum, export to XYZ) needs none of them. `granpois plot` and the
-`--plot` flags need matplotlib (extra `plot`); `granpois export --format gsd` needs gsd (extra `export`).
+`--plot` flags need matplotlib (extra `plot`); `granpois export --format gsd` needs gsd (extra `export`); iso-surfaces
+(granpois.analysis.isosurface) need scikit-image (extra `thesis`).
 A missing one raises MissingDependency, which the command line prints as one line with exit code 1.
 """
 
@@ -13,6 +14,7 @@ from .errors import GranpoisError
 
 PLOT_HINT = "plots need matplotlib: pip install 'granpois[plot]'"
 GSD_HINT = "GSD export needs gsd: pip install 'granpois[export]'"
+SKIMAGE_HINT = "iso-surfaces need scikit-image: pip install 'granpois[thesis]'"
 
 
 class MissingDependency(GranpoisError, ImportError):

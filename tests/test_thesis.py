@@ -137,3 +137,54 @@ def test_fit_command_on_a_fake_sweep(tmp_path):
     assert float(rows[0]["alpha"]) == pytest.approx(doc["fit"][0]["alpha"])
     bad = CliRunner().invoke(main, ["fit", str(sweep), "--y", "nope", "--x", "Kn_enskog_mean"])
     assert bad.exit_code == 2 and "--y 'nope'" in bad.output
+
+
+# --- 3. iso-surfaces -------------------------------------------------------------------------------
+def test_isosurface_of_a_gaussian_is_the_sphere_of_radius_sqrt_ln2():
+    """f = exp(-r^2) on a grid of spacing h = 0.1 over [-2, 2]^3: the surface at 0.5 max is the sphere
+    r = sqrt(ln 2). Marching cubes interpolates linearly along grid edges; the error of a linear
+    interpolation of exp(-r^2) over one edge is <= h^2 max|f''| / 8 / |f'| ~ 2e-3 here, so every vertex
+    radius is within 0.01 (a tenth of h) of sqrt(ln 2), and the vertices cover the whole sphere."""
+    pytest.importorskip("skimage", reason="scikit-image (extra 'thesis') is not installed")
+    from granpois.analysis import isosurface
+
+    h = 0.1
+    ax = np.arange(-2.0, 2.0 + h / 2, h)
+    X, Y, Z = np.meshgrid(ax, ax, ax, indexing="ij")
+    f = np.exp(-(X**2 + Y**2 + Z**2))
+    s = isosurface.isosurface(f, spacing=(h, h, h), origin=(ax[0],) * 3)
+    assert s.level == pytest.approx(0.5 * f.max())
+    r = np.linalg.norm(s.vertices, axis=1)
+    np.testing.assert_allclose(r, math.sqrt(math.log(2.0)), atol=0.01)
+    assert len(s.faces) > 500
+    np.testing.assert_allclose(s.vertices.mean(axis=0), 0.0, atol=0.01)  # centred: the sphere is whole
+    with pytest.raises(ValueError, match="outside the field's range"):
+        isosurface.isosurface(f, level=2.0)
+    with pytest.raises(ValueError, match="must be 3D"):
+        isosurface.isosurface(f[0])
+
+
+def test_density_field_counts_particles_per_cell():
+    """Two frames, 3 and 1 particles in cell (0, 0, 0) of a 2 x 2 x 2 grid of a 4^3 box (cells of 8 d^3):
+    nu = 2 per frame x (pi/6) / 8 there, 0 elsewhere."""
+    from granpois.analysis import isosurface
+
+    pos = np.array([[[0.5, 0.5, 0.5], [1.0, 1.0, 1.0], [1.5, 0.2, 0.3]],
+                    [[0.1, 0.1, 0.1], [3.0, 3.0, 3.0], [3.5, 3.5, 3.5]]])
+    nu = isosurface.density_field(pos, (4.0, 4.0, 4.0), (2, 2, 2))
+    assert nu[0, 0, 0] == pytest.approx(2.0 * math.pi / 6 / 8.0)
+    assert nu[1, 1, 1] == pytest.approx(1.0 * math.pi / 6 / 8.0)
+    assert nu.sum() == pytest.approx(3.0 * math.pi / 6 / 8.0)
+
+
+def test_isosurface_without_scikit_image_names_the_extra(monkeypatch):
+    import sys
+
+    from granpois.analysis import isosurface
+    from granpois.optional import MissingDependency
+
+    monkeypatch.setitem(sys.modules, "skimage.measure", None)  # import of it raises ImportError
+    f = np.zeros((4, 4, 4))
+    f[1:3, 1:3, 1:3] = 1.0
+    with pytest.raises(MissingDependency, match=r"granpois\[thesis\]"):
+        isosurface.isosurface(f)

@@ -6,5 +6,6 @@ shared by every analysis), `stats` (blocks, the block jackknife, the blocking cr
 `output` (CSV tables and summary TOML with provenance, written atomically), `profiles` (the `granpois
 bin` analysis: fields, whole-run quantities, block-averaged error bars, output files), `kinetic`
 (contact values and mean free paths), `vdf` (a package: bins, moments, tails, peaks, run, tables),
-`spectrum` (`granpois spectrum`).
+`spectrum` (`granpois spectrum`), `isosurface` (3D density fields and their marching-cubes surfaces;
+scikit-image, extra `thesis`).
 """

@@ -2,7 +2,7 @@
 
 Modules: `spec` (reading a sweep config), `expand` (the sweep directory, index.csv, sweep.toml, the
 Makefile), `state` (point.toml and the point's lock), `point` (running one point), `collect` (status,
-the summary line, collect.csv), `slurm` (the job array).
+the summary line, collect.csv), `slurm` (the job array), `fit` (power laws across the points, `granpois fit`).
 
 A sweep config is a run config (flat keys: the base point) plus a `[sweep]` table:
 
