@@ -188,3 +188,74 @@ def test_isosurface_without_scikit_image_names_the_extra(monkeypatch):
     f[1:3, 1:3, 1:3] = 1.0
     with pytest.raises(MissingDependency, match=r"granpois\[thesis\]"):
         isosurface.isosurface(f)
+
+
+# --- 4. pattern labels from every slice ------------------------------------------------------------
+def _gauss(u, c, s):
+    return np.exp(-((u - c) ** 2) / (2 * s**2))
+
+
+# 3D fields over the span coordinates s = (x, y, z) in [0, 1)^3 (x along the stream, y across the
+# plates, z the depth). All but the last two are the same in every XY slice.
+PLATES_PATTERNS = {
+    "homogeneous": lambda s: np.ones(len(s)),
+    "plug": lambda s: _gauss(s[:, 1], 0.5, 0.1),
+    "double wave": lambda s: _gauss(s[:, 1], 0.25, 1 / 16) + _gauss(s[:, 1], 0.75, 1 / 16),
+    "slug": lambda s: _gauss(s[:, 0], 0.5, 0.1) * _gauss(s[:, 1], 0.5, 0.1),
+    "symmetric wave": lambda s: 0.5 * (1 - np.cos(2 * np.pi * s[:, 1]) * (0.5 + 0.5 * np.cos(2 * np.pi * s[:, 0]))),
+    # sinuous in x, the same in every slice: leading (1, 1) in the central slice already
+    "asymmetric wave (sinuous)": lambda s: _gauss(s[:, 1], 0.5 + 0.25 * np.sin(2 * np.pi * s[:, 0]), 1 / 12),
+    # a plug whose place across the channel changes with the depth: the central slice alone is a plug
+    "asymmetric wave (between slices)": lambda s: _gauss(s[:, 1], 0.5 + 0.2 * np.sin(2 * np.pi * s[:, 2]), 1 / 12),
+}
+
+
+def _sample3(field, n, config, rng):
+    lo = np.array([0.5 if w else 0.0 for w in config.walls])
+    hi = np.array(config.box) - lo
+    out = np.empty((0, 3))
+    while len(out) < n:
+        u = rng.random((4 * n, 3))
+        out = np.vstack([out, lo + u[rng.random(4 * n) < field(u)] * (hi - lo)])
+    return out[:n]
+
+
+@pytest.mark.parametrize("name", list(PLATES_PATTERNS))
+def test_every_pattern_between_plates_is_labelled_from_all_slices(name):
+    """40 000 spheres between plates (28 x 14 x 14 d, z periodic), XY slabs z3, z5, z7 of 9: each field
+    gets its label; the depth-dependent plug is an asymmetric wave decided by the differences between
+    the slices (the central slice alone reads a plug), the others keep their one-slice labels."""
+    from granpois.analysis import spectrum as sp
+    from granpois.config import from_dict
+
+    config = from_dict({"geometry": "plates", "W_d": 14.0, "L_W": 2.0, "D_W": 1.0})
+    layout = sp.make_layout(config.box, config.walls, "plates")
+    r = _sample3(PLATES_PATTERNS[name], 40000, config, np.random.default_rng(list(PLATES_PATTERNS).index(name)))
+    res = sp.analyse_positions(layout, r[None])
+    label, read, deciding, modes, _ = sp.read_labels(layout, res, 0.2, 10.0)[0]
+    assert label == name.split(" (")[0], (name, label, modes, deciding)
+    if name.endswith("(between slices)"):
+        assert read == "xy@z3+xy@z5+xy@z7" and modes[0] == (0, 1) and (0, 1) in deciding
+        ref = sp.Reading(layout.reference, modes)  # the reference slice alone: a plug
+        assert sp.classify(ref)[0] == "plug"
+    else:
+        assert read != "xy@z3+xy@z5+xy@z7"
+
+
+def test_duct_compares_mirror_slices_so_a_centred_rod_stays_a_plug():
+    """In a duct (walls in y and z) the XY slices near a wall hold less of a centred rod than the
+    central one; that is symmetric, so the mirror pair z3/z7 must agree (plug). A rod whose place in y
+    changes with z (tilted) differs between z3 and z7: asymmetric wave."""
+    from granpois.analysis import spectrum as sp
+    from granpois.config import from_dict
+
+    config = from_dict({"geometry": "duct", "W_d": 14.0, "L_W": 2.0, "D_W": 1.0})
+    layout = sp.make_layout(config.box, config.walls, "duct")
+    assert sp.slice_pairs(layout, "xy") == ((0, 2),)
+    rng = np.random.default_rng(8)
+    fields = {"plug": lambda s: _gauss(s[:, 1], 0.5, 0.1) * _gauss(s[:, 2], 0.5, 0.3),
+              "asymmetric wave": lambda s: _gauss(s[:, 1], 0.5 + 0.5 * (s[:, 2] - 0.5), 0.08) * _gauss(s[:, 2], 0.5, 0.3)}
+    for label, field in fields.items():
+        r = _sample3(field, 60000, config, rng)
+        got = sp.read_labels(layout, sp.analyse_positions(layout, r[None]), 0.2, 10.0)[0]
+        assert got[0] == label, (label, got)

@@ -317,6 +317,8 @@ class Reading:
     modes: tuple  # dominant modes, strongest first
     cross_slice: str | None = None
     cross_modes: tuple = ()
+    between_slices: str | None = None  # the reference plane's slices compared (3D, >= 2 slices)
+    between_modes: tuple = ()  # dominant modes of the differences between them (`between_slices`)
 
     @property
     def lead(self):
@@ -339,6 +341,13 @@ def _square_wave(r: Reading):
     return both if r.cross_slice is not None and len(both) == 2 else None
 
 
+def _asymmetric_wave(r: Reading):
+    if r.lead == (1, 1):
+        return ((1, 1),) + r.present((0, 1))
+    across = tuple(m for m in r.between_modes if m[1] >= 1)
+    return across[:3] if r.lead in ((0, 1), (1, 1)) and across else None
+
+
 def _symmetric_wave(r: Reading):
     along = tuple(m for m in r.modes if m[0] >= 1)
     return ((0, 1),) + along[:3] if r.lead == (0, 1) and along else None
@@ -357,8 +366,9 @@ RULES = (
          "(thesis Fig. 5.15: (1,0), (1,1), (0,1))",
          lambda r: ((1, 0),) + r.present((0, 1), (1, 1)) if (1, 0) in r.modes and r.present((0, 1), (1, 1)) else None),
     Rule("asymmetric wave", "leading mode (1, 1): a dense band displaced across the channel along the stream, "
-         "sinuous (thesis Fig. 5.13: major (1,1), minor (0,1))",
-         lambda r: ((1, 1),) + r.present((0, 1)) if r.lead == (1, 1) else None),
+         "sinuous (thesis Fig. 5.13: major (1,1), minor (0,1)); or, in 3D, leading (0, 1) or (1, 1) with a "
+         "dominant mode of k_y >= 1 in the differences between the XY slices (the band's place or strength "
+         "changes across the depth: thesis Figs. 5.13, 5.24)", _asymmetric_wave),
     Rule("symmetric wave", "leading mode (0, 1) with a dominant mode of k_x >= 1: a central band whose "
          "thickness or density varies along the stream, varicose (thesis Fig. 5.11: (0,1), small (1,1))",
          _symmetric_wave),
@@ -426,20 +436,85 @@ def _locate(layout: Layout, name: str) -> tuple:
     raise KeyError(name)
 
 
+def slice_pairs(layout: Layout, plane: str) -> tuple:
+    """What the between-slice comparison of a plane subtracts (3D): across a walled normal axis the
+    mirror pairs about the centre ((i, j) slots of slabs b and n_bins + 1 - b: a flow symmetric about
+    the mid-plane has equal fields there); across a periodic one every slice against the mean of all
+    ((i, None)). Empty when there is nothing to compare (2D, one slice, no mirror pair)."""
+    slices = layout.slices_of(plane)
+    if len(slices) < 2 or slices[0].normal is None:
+        return ()
+    if not layout.walls[slices[0].normal]:
+        return tuple((i, None) for i in range(len(slices)))
+    slot = {s.bin: i for i, s in enumerate(slices)}
+    return tuple((slot[s.bin], slot[s.n_bins + 1 - s.bin]) for s in slices
+                 if s.bin < s.n_bins + 1 - s.bin and s.n_bins + 1 - s.bin in slot)
+
+
+def between_spectrum(layout: Layout, plane: str, res: PlaneResult):
+    """Folded power (k, M1, M2) of the differences between a plane's slices, and its significance
+    against shot noise; None if `slice_pairs` is empty. A pair (i, j) contributes D = (X_i - X_j) / 2,
+    a slice i against the mean X_i - mean_r X_r (X = FFT of the density, (0, 0) removed); the power is
+    eq. 5.1 of D averaged over the differences, and the shot noise the same average of the noise of
+    independent random particles: (noise_i + noise_j) / 4 per FFT cell, or noise_i (1 - 2/S) + sum_r
+    noise_r / S^2 against the mean of S slices."""
+    pairs = slice_pairs(layout, plane)
+    if not pairs:
+        return None
+    n1, n2 = res.density.shape[-2:]
+    X = np.fft.fft2(res.density, axes=(-2, -1))
+    X[..., 0, 0] = 0.0
+    mean_X, mean_noise = X.mean(axis=1), res.noise.mean(axis=1)
+    S = res.noise.shape[1]
+    power, noise = 0.0, 0.0
+    for i, j in pairs:
+        if j is None:
+            D, v = X[:, i] - mean_X, res.noise[:, i] * (1.0 - 2.0 / S) + mean_noise / S
+        else:
+            D, v = 0.5 * (X[:, i] - X[:, j]), 0.25 * (res.noise[:, i] + res.noise[:, j])
+        power = power + 2.0 * (D.real**2 + D.imag**2) / float(n1 * n2) ** 2
+        noise = noise + v
+    folded = fold(power / len(pairs))
+    expected = (noise / len(pairs))[:, None, None] * multiplicity((n1, n2))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return folded, np.where(expected > 0, folded / expected, 0.0)
+
+
+def _between_modes(folded: np.ndarray, snr: np.ndarray, lead_power: float, fraction: float, min_snr: float) -> tuple:
+    """Dominant modes of a between-slice spectrum: significant and >= fraction x the reference slice's
+    leading power (a difference as strong as a dominant mode of the slice itself), strongest first."""
+    mask = (snr >= min_snr) & (folded >= fraction * lead_power) & (folded > 0)
+    mask[0, 0] = False
+    k1, k2 = np.nonzero(mask)
+    order = np.argsort(-folded[k1, k2], kind="stable")
+    return tuple((int(a), int(b)) for a, b in zip(k1[order], k2[order]))
+
+
 def read_labels(layout: Layout, results: dict, fraction: float, min_snr: float) -> list:
-    """Per frame of a chunk: (label, slice read, deciding modes, dominant modes of the reference slice, lead snr)."""
+    """Per frame of a chunk: (label, slice read, deciding modes, dominant modes of the reference slice, lead snr).
+
+    The rules read the reference slice, the duct's cross-section, and (3D) the differences between
+    the reference plane's slices (`between_spectrum`); a label decided by those differences names the
+    compared slices joined by "+"."""
     plane, i = _locate(layout, layout.reference)
     ref = results[plane]
     cross = _locate(layout, layout.cross) if layout.cross else None
+    between = between_spectrum(layout, plane, ref)
+    names = "+".join(s.name for s in layout.slices_of(plane)) if between is not None else None
     out = []
     for f in range(ref.folded.shape[0]):
         modes = dominant_modes(ref.folded[f, i], ref.snr[f, i], fraction, min_snr)
-        cross_modes = ()
+        cross_modes = between_modes = ()
         if cross:
             c = results[cross[0]]
             cross_modes = dominant_modes(c.folded[f, cross[1]], c.snr[f, cross[1]], fraction, min_snr)
-        reading = Reading(layout.reference, modes, layout.cross, cross_modes)
+        if between is not None and modes:
+            between_modes = _between_modes(between[0][f], between[1][f], float(ref.folded[f, i][modes[0]]),
+                                           fraction, min_snr)
+        reading = Reading(layout.reference, modes, layout.cross, cross_modes, names, between_modes)
         label, read, deciding = classify(reading)
+        if label == "asymmetric wave" and reading.lead != (1, 1):
+            read = names
         lead_snr = float(ref.snr[f, i][modes[0]]) if modes else float(ref.snr[f, i].max())
         out.append((label, read, deciding, modes, lead_snr))
     return out
