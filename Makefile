@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test test-slow validate docs bench bench-scaling bench-thesis speed-error bench-lammps bench-report install clean clean-cache sweep sweep-mass-flow test-slurm
+.PHONY: demo test test-slow validate docs bench bench-scaling bench-thesis speed-error bench-lammps bench-report install clean clean-cache sweep sweep-mass-flow test-slurm thesis thesis-report
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -104,3 +104,20 @@ clean-cache:
 
 clean: clean-cache
 	rm -rf $(VENV) .pytest_cache
+
+## thesis: the thesis-reproduction sweeps configs/thesis/ch*.toml (reduced sizes: chapters 3-4 about 2 h, chapter 5
+## about 1 h on 2 cores, estimated) into runs/thesis/<name>/, each point resumable, then docs/thesis.md (make -j2 thesis;
+## THESIS_ONLY=ch4 runs only the configs whose names start so; make -k goes on past failed points)
+THESIS_ONLY ?= ch
+THESIS_RUNS ?= runs/thesis
+THESIS_NAMES := $(basename $(notdir $(wildcard configs/thesis/$(THESIS_ONLY)*.toml)))
+thesis: $(addprefix thesis-sweep-,$(THESIS_NAMES))
+	$(BIN)/python -m granpois.thesis --runs $(THESIS_RUNS)
+
+thesis-sweep-%: $(STAMP)
+	$(BIN)/granpois sweep configs/thesis/$*.toml --out $(THESIS_RUNS)/$*
+	-$(MAKE) -k -C $(THESIS_RUNS)/$*
+
+## thesis-report: docs/thesis.md from whatever points of runs/thesis/ are done (seconds; runs nothing)
+thesis-report: $(STAMP)
+	$(BIN)/python -m granpois.thesis --runs $(THESIS_RUNS)

@@ -259,3 +259,140 @@ def test_duct_compares_mirror_slices_so_a_centred_rod_stays_a_plug():
         r = _sample3(field, 60000, config, rng)
         got = sp.read_labels(layout, sp.analyse_positions(layout, r[None]), 0.2, 10.0)[0]
         assert got[0] == label, (label, got)
+
+
+# --- 5. the findings report -----------------------------------------------------------------------
+FAKE_FINDINGS = """
+[[finding]]
+id = "slip-alpha"
+section = "4.1"
+figure = "4.5"
+sweep = "slip"
+parameters = "e_n = 0.99"
+claim = "U_w ~ Kn^0.87"
+check = { kind = "power_law", y = "y_walls.U_w", x = "Kn_enskog_mean", where = { e_n = 0.99 }, range = [0.01, 0.32], value = 0.87, tol = 0.02 }
+
+[[finding]]
+id = "slip-alpha-wrong"
+section = "4.1"
+figure = "4.5"
+sweep = "slip"
+parameters = "e_n = 0.9"
+claim = "U_w ~ Kn^0.5 (deliberately not the synthetic 0.73)"
+check = { kind = "power_law", y = "y_walls.U_w", x = "Kn_enskog_mean", where = { e_n = 0.9 }, range = [0.01, 0.32], value = 0.5 }
+
+[[finding]]
+id = "slip-en"
+section = "4.1"
+figure = "4.4"
+sweep = "slip"
+parameters = "W/d = 100"
+claim = "U_w larger for e_n = 0.99 than 0.9"
+check = { kind = "compare", y = "y_walls.U_w", a = { e_n = 0.99, W_d = 100.0 }, b = { e_n = 0.9, W_d = 100.0 }, expect = ">" }
+
+[[finding]]
+id = "slip-trend-wrong"
+section = "4.1"
+figure = "4.4"
+sweep = "slip"
+parameters = "e_n = 0.99"
+claim = "U_w decreases with Kn (false for the synthetic data)"
+check = { kind = "trend", y = "y_walls.U_w", x = "Kn_enskog_mean", log = true, where = { e_n = 0.99 }, expect = "decreasing" }
+
+[[finding]]
+id = "low-kn"
+section = "4.2"
+figure = "4.10"
+sweep = "slip"
+parameters = "e_n = 0.99"
+claim = "T_w = 0.6 at Kn <= 0.001"
+check = { kind = "value", y = "y_walls.T_w", where = { e_n = 0.99 }, value = 0.6, tol = 0.1, kn_max = 0.001 }
+
+[[finding]]
+id = "tw-value"
+section = "4.2"
+figure = "4.10"
+sweep = "slip"
+parameters = "e_n = 0.99"
+claim = "T_w = 0.6"
+check = { kind = "value", y = "y_walls.T_w", where = { e_n = 0.99 }, value = 0.6, tol = 0.01 }
+
+[[finding]]
+id = "waves"
+section = "5.4"
+figure = "5.13"
+sweep = "plates"
+parameters = "plates"
+claim = "an asymmetric wave forms"
+check = { kind = "label", label = "asymmetric wave" }
+
+[[finding]]
+id = "missing"
+section = "3.2"
+figure = "3.2"
+sweep = "absent"
+parameters = "-"
+claim = "anything"
+check = { kind = "value", y = "Q", value = 1.0 }
+"""
+
+
+def test_report_verdicts_on_a_fake_sweep(tmp_path):
+    """Synthetic summaries (U_w = 2 Kn^0.87 for e_n = 0.99 and 1.6 Kn^0.73 for 0.9, 1 % noise, T_w = 0.6
+    exactly with error 0.005; one point not run) and one spectrum summary: every finding gets the
+    verdict its construction implies, and the report has one row per finding."""
+    from granpois import thesis
+
+    rng = np.random.default_rng(2)
+    points = []
+    for e_n, (A, a) in {0.99: (2.0, 0.87), 0.9: (1.6, 0.73)}.items():
+        for W in (100.0, 200.0, 400.0, 800.0, 1600.0):
+            kn = 27.3 / W
+            U = A * kn**a * (1 + 0.01 * rng.normal())
+            points.append(({"e_n": e_n, "W_d": W}, {"Q": 0.1, "Kn_enskog_mean": kn, "y_walls.U_w": U,
+                                                     "y_walls.U_w_err": 0.01 * U, "y_walls.T_w": 0.6,
+                                                     "y_walls.T_w_err": 0.005}))
+    points.append(({"e_n": 0.99, "W_d": 3200.0}, None))
+    runs = tmp_path / "runs"
+    fake_sweep(runs / "slip", points, ("e_n", "W_d"))
+    plates = fake_sweep(runs / "plates", [({"e_n": 0.85}, {"Q": 0.2})], ("e_n",))
+    (plates / "e_n=0.85" / "spectrum_summary.toml").write_text(
+        output.toml_text({"label_counts": {"plug": 30, "asymmetric wave": 4, "slug": 0}}))
+    findings = tmp_path / "findings.toml"
+    findings.write_text(FAKE_FINDINGS)
+    out = tmp_path / "thesis.md"
+    assert thesis.main(["--findings", str(findings), "--runs", str(runs), "--out", str(out)]) == 0
+    got = {f["id"]: thesis.evaluate(f, runs) for f in thesis.load_findings(findings)}
+    assert got["slip-alpha"]["verdict"] == "agrees", got["slip-alpha"]
+    assert got["slip-alpha"]["points"] == "10/11"
+    assert got["slip-alpha-wrong"]["verdict"] == "differs"
+    assert got["slip-en"]["verdict"] == "agrees"  # 2 x 0.273^0.87 = 0.65 against 1.6 x 0.273^0.73 = 0.62, 1 % errors
+    assert got["slip-trend-wrong"]["verdict"] == "differs"
+    assert got["low-kn"]["verdict"] == "not comparable" and "Kn <= 0.001" in got["low-kn"]["why"]
+    assert got["tw-value"]["verdict"] == "agrees"
+    assert got["waves"]["verdict"] == "agrees" and got["waves"]["ours"].startswith("4 of 34 frames")
+    assert got["missing"]["verdict"] == "not yet run"
+    text = out.read_text()
+    rows = [line for line in text.splitlines() if line.startswith("| 4.") or line.startswith("| 5.") or line.startswith("| 3.")]
+    assert len(rows) == 8
+    assert "not yet run 1" in text and "differs 2" in text
+
+
+def test_the_thesis_findings_file_is_valid_and_names_existing_sweeps(tmp_path):
+    """configs/thesis/findings.toml: >= 28 findings with unique ids, each naming a sweep config of
+    configs/thesis/; an unknown check kind is refused naming the file and the finding."""
+    from pathlib import Path
+
+    from granpois import thesis
+    from granpois.errors import ConfigError
+
+    path = Path(__file__).parents[1] / "configs" / "thesis" / "findings.toml"
+    findings = thesis.load_findings(path)
+    assert len(findings) >= 28
+    assert len({f["id"] for f in findings}) == len(findings)
+    for f in findings:
+        assert (path.parent / f"{f['sweep']}.toml").exists(), f["id"]
+    bad = tmp_path / "findings.toml"
+    bad.write_text(path.read_text().replace('kind = "trend"', 'kind = "guess"', 1))
+    with pytest.raises(ConfigError, match=r"findings.toml: finding 3.1-slip-kn: check kind 'guess'"):
+        thesis.load_findings(bad)

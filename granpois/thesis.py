@@ -1,0 +1,320 @@
+"""`python -m granpois.thesis`: the thesis-reproduction report, docs/thesis.md, from whatever sweep points are done.
+
+Reads the findings (configs/thesis/findings.toml: section, figure, parameters, the thesis' claim and a
+check, whose kinds the file's header defines) and, per finding, the sweep directory runs/thesis/<sweep>/
+that configs/thesis/<sweep>.toml expands into (`make thesis`). Per finding it computes our number with
+its standard error from the points' summary.toml (granpois bin), vdf_tails.csv / vdf_moments.csv /
+vdf_summary.toml (granpois vdf) or spectrum_summary.toml (granpois spectrum), and a verdict: agrees,
+differs, not comparable (our points do not span what the claim needs, or the difference is within the
+errors), not yet run (no results). Writes one Markdown table row per finding; nothing else is changed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from .analysis import output, stats
+from .config import tomllib
+from .errors import ConfigError
+from .sweep.fit import fit_rows, point_rows
+
+FINDINGS = Path("configs/thesis/findings.toml")
+RUNS = Path("runs/thesis")
+REPORT = Path("docs/thesis.md")
+SIGMAS = 2.0  # a difference counts when it exceeds this many standard errors (plus the finding's tol)
+NOT_RUN = "not yet run"
+KN = "Kn_enskog_mean"
+
+
+def load_findings(path: Path = FINDINGS) -> list[dict]:
+    """The [[finding]] tables of a findings file; ConfigError naming the file and the entry if one lacks
+    a key or has an unknown check kind."""
+    try:
+        doc = tomllib.loads(Path(path).read_text())
+    except (OSError, tomllib.TOMLDecodeError) as exc:
+        raise ConfigError(f"{path}: cannot read the findings ({exc})") from None
+    out = doc.get("finding", [])
+    for i, f in enumerate(out):
+        missing = [k for k in ("id", "section", "figure", "sweep", "parameters", "claim", "check") if k not in f]
+        if missing:
+            raise ConfigError(f"{path}: finding {i + 1} ({f.get('id', '?')}) lacks {', '.join(missing)}")
+        if f["check"].get("kind") not in CHECKS:
+            raise ConfigError(f"{path}: finding {f['id']}: check kind {f['check'].get('kind')!r}; allowed: "
+                              + ", ".join(CHECKS))
+    return out
+
+
+def matches(row: dict, where: dict) -> bool:
+    """Does a point (point_rows row) have every value of `where` (numbers equal to 1e-9 relative)?"""
+    for key, want in (where or {}).items():
+        have = row.get(key)
+        if isinstance(want, (int, float)) and isinstance(have, (int, float)):
+            if not math.isclose(have, want, rel_tol=1e-9, abs_tol=1e-12):
+                return False
+        elif str(have) != str(want):
+            return False
+    return True
+
+
+def _with(rows, key):
+    return [r for r in rows if isinstance(r.get(key), (int, float)) and math.isfinite(r[key])]
+
+
+def _pooled(pairs) -> tuple:
+    """Mean of (value, error) pairs and its standard error (the errors combined as independent)."""
+    return (float(np.mean([v for v, _ in pairs])),
+            float(math.sqrt(sum(e * e for _, e in pairs)) / len(pairs)))
+
+
+def _mean(rows, y):
+    """Mean of y over rows (point_rows) and its standard error, from y and y_err."""
+    return _pooled([(r[y], r.get(y + "_err", math.nan)) for r in rows])
+
+
+def _signed(diff, err, expect_positive: bool, tol: float = 0.0):
+    """Verdict of a signed difference expected positive (or negative)."""
+    if not math.isfinite(err):
+        return "not comparable", "no error bar"
+    if abs(diff) <= SIGMAS * err + tol:
+        return "not comparable", f"the difference is within {SIGMAS:g} standard errors at this size"
+    return ("agrees", "") if (diff > 0) == expect_positive else ("differs", "the opposite sign, beyond the errors")
+
+
+def _kn_scope(check, rows):
+    """None, or why the points do not reach the Kn the claim is about (kn_max / kn_min)."""
+    kns = [r[KN] for r in _with(rows, KN)]
+    if not kns:
+        return None
+    if "kn_max" in check and min(kns) > check["kn_max"]:
+        return f"the claim is about Kn <= {check['kn_max']:g}; our smallest Kn here is {min(kns):.3g} (a reduced size)"
+    if "kn_min" in check and max(kns) < check["kn_min"]:
+        return f"the claim is about Kn >= {check['kn_min']:g}; our largest Kn here is {max(kns):.3g}"
+    return None
+
+
+def _fmt(v, e=None):
+    if v is None or not math.isfinite(v):
+        return "nan"
+    return f"{v:.4g} ± {e:.2g}" if e is not None and math.isfinite(e) else f"{v:.4g}"
+
+
+# --- the checks: (finding's check, point rows, sweep dir) -> (ours, verdict, why) -------------------
+def check_compare(c, rows, sweep_dir):
+    a, b = _with([r for r in rows if matches(r, c["a"])], c["y"]), _with([r for r in rows if matches(r, c["b"])], c["y"])
+    if not a or not b:
+        return "", NOT_RUN, f"no results at {c['a'] if not a else c['b']}"
+    (ma, ea), (mb, eb) = _mean(a, c["y"]), _mean(b, c["y"])
+    verdict, why = _signed(ma - mb, math.hypot(ea, eb), c.get("expect", ">") == ">")
+    return f"{c['y']}: {_fmt(ma, ea)} vs {_fmt(mb, eb)}", verdict, why
+
+
+def _in_range(rows, c):
+    lo, hi = c.get("range", (-math.inf, math.inf))
+    return [r for r in rows if lo <= r[c["x"]] <= hi]
+
+
+def check_trend(c, rows, sweep_dir):
+    pts = _in_range(_with(_with([r for r in rows if matches(r, c.get("where"))], c["y"]), c["x"]), c)
+    if len(pts) < 2:
+        return "", NOT_RUN if len(pts) == 0 else "not comparable", f"{len(pts)} point(s) with results; need >= 2"
+    x = np.array([math.log10(r[c["x"]]) if c.get("log") else r[c["x"]] for r in pts])
+    y = np.array([r[c["y"]] for r in pts])
+    err = np.array([r.get(c["y"] + "_err", math.nan) for r in pts])
+    sigma = err if np.all(np.isfinite(err) & (err > 0)) else None
+    coef, cov = stats.polyfit(x, y, 1, sigma=sigma if sigma is not None else np.ones_like(y), cov=True)
+    slope = float(coef[0])
+    se = math.sqrt(cov[0, 0]) if sigma is not None else math.nan
+    verdict, why = _signed(slope, se, c.get("expect") == "increasing")
+    per = "log10 " + c["x"] if c.get("log") else c["x"]
+    return f"d {c['y']} / d {per} = {_fmt(slope, se)} ({len(pts)} points)", verdict, why
+
+
+def check_power_law(c, rows, sweep_dir):
+    pts = [r for r in rows if matches(r, c.get("where"))]
+    if not _with(pts, c["y"]):
+        return "", NOT_RUN, "no results"
+    res = fit_rows(pts, c["y"], c["x"], (), tuple(c["range"]) if "range" in c else None)[0]
+    if res["n"] < 3:
+        return (f"{res['n']} point(s) in Kn {c.get('range')}", "not comparable",
+                "need >= 3 points in the range for an exponent and its chi^2")
+    diff = res["alpha"] - c["value"]
+    ok = abs(diff) <= SIGMAS * res["alpha_err"] + c.get("tol", 0.0)
+    ours = f"alpha = {_fmt(res['alpha'], res['alpha_err'])}, chi2/dof = {res['chi2_dof']:.3g} ({res['n']} points)"
+    return ours, "agrees" if ok else "differs", "" if ok else f"{abs(diff) / res['alpha_err']:.1f} standard errors apart"
+
+
+def _value_verdict(v, e, c):
+    if not math.isfinite(v):
+        return "not comparable", "not estimated"
+    tol = c.get("tol", 0.0)
+    ok = abs(v - c["value"]) <= SIGMAS * (e if math.isfinite(e) else 0.0) + tol
+    return ("agrees", "") if ok else ("differs", f"|ours - thesis| > {SIGMAS:g} errors + {tol:g}")
+
+
+def check_value(c, rows, sweep_dir):
+    pts = _with([r for r in rows if matches(r, c.get("where"))], c["y"])
+    if not pts:
+        return "", NOT_RUN, "no results"
+    v, e = _mean(pts, c["y"])
+    verdict, why = _value_verdict(v, e, c)
+    return f"{c['y']} = {_fmt(v, e)}", verdict, why
+
+
+def _read_csv(path):
+    with open(path) as f:
+        return list(csv.DictReader(line for line in f if not line.startswith("#")))
+
+
+def _vdf_points(c, rows, sweep_dir, name):
+    return [sweep_dir / r["name"] for r in rows if matches(r, c.get("where")) and (sweep_dir / r["name"] / name).exists()]
+
+
+def check_vdf_alpha(c, rows, sweep_dir):
+    dirs = _vdf_points(c, rows, sweep_dir, "vdf_tails.csv")
+    if not dirs:
+        return "", NOT_RUN, "no vdf_tails.csv"
+    vals = [(float(t["alpha"]), float(t["alpha_err"])) for d in dirs for t in _read_csv(d / "vdf_tails.csv")
+            if t["bin"] == c["bin"] and t["component"] == c["component"] and t["side"] == c["side"]
+            and t["method"] == "double_log" and t["status"] == "fitted"]
+    if not vals:
+        return "", "not comparable", f"no fitted {c['side']} tail of u_{c['component']} in the {c['bin']} bin"
+    v, e = _pooled(vals)
+    verdict, why = _value_verdict(v, e, c)
+    return f"alpha = {_fmt(v, e)}", verdict, why
+
+
+def check_vdf_kurtosis(c, rows, sweep_dir):
+    dirs = _vdf_points(c, rows, sweep_dir, "vdf_moments.csv")
+    if not dirs:
+        return "", NOT_RUN, "no vdf_moments.csv"
+    vals = []
+    for d in dirs:
+        m = [r for r in _read_csv(d / "vdf_moments.csv") if r["component"] == c["component"]]
+        ys = np.array([float(r["y"]) for r in m])
+        W = 2.0 * float(np.median(ys))
+        row = m[int(np.argmin(ys))] if c["bin"] == "wall" else m[int(np.argmin(np.abs(ys - W / 2)))]
+        vals.append((float(row["kurtosis"]), float(row["kurtosis_err"])))
+    v, e = _pooled(vals)
+    verdict, why = _value_verdict(v, e, c)
+    return f"kurtosis = {_fmt(v, e)}", verdict, why
+
+
+def check_vdf_bimodal(c, rows, sweep_dir):
+    dirs = _vdf_points(c, rows, sweep_dir, "vdf_summary.toml")
+    if not dirs:
+        return "", NOT_RUN, "no vdf_summary.toml"
+    kinds = [tomllib.loads((d / "vdf_summary.toml").read_text()).get("peaks", {}).get("wall", {})
+             .get(c["component"], {}).get("kind", "not estimated") for d in dirs]
+    ok = all(k == "bimodal" for k in kinds)
+    return ", ".join(kinds), "agrees" if ok else "differs", "" if ok else "not bimodal at the 5-sigma dip criterion"
+
+
+def check_label(c, rows, sweep_dir):
+    counts, n = {}, 0
+    for r in rows:
+        path = sweep_dir / r["name"] / "spectrum_summary.toml"
+        if path.exists():
+            n += 1
+            for k, v in tomllib.loads(path.read_text()).get("label_counts", {}).items():
+                counts[k] = counts.get(k, 0) + v
+    if not n:
+        return "", NOT_RUN, "no spectrum_summary.toml"
+    total = sum(counts.values())
+    got = counts.get(c["label"], 0)
+    seen = ", ".join(f"{k} {v}" for k, v in sorted(counts.items(), key=lambda kv: -kv[1]) if v)
+    return (f"{got} of {total} frames ({seen})", "agrees" if got else "differs",
+            "" if got else f"no frame labelled {c['label']} (labels are a heuristic reading of the modes)")
+
+
+CHECKS = {"compare": check_compare, "trend": check_trend, "power_law": check_power_law, "value": check_value,
+          "vdf_alpha": check_vdf_alpha, "vdf_kurtosis": check_vdf_kurtosis, "vdf_bimodal": check_vdf_bimodal,
+          "label": check_label}
+
+
+def evaluate(finding: dict, runs: Path = RUNS) -> dict:
+    """The finding with `ours`, `verdict`, `why` and `points` (done / all of its sweep) added."""
+    sweep_dir = Path(runs) / finding["sweep"]
+    out = dict(finding)
+    if not (sweep_dir / "index.csv").exists():
+        return {**out, "ours": "", "verdict": NOT_RUN, "why": f"{sweep_dir} not expanded", "points": "0/0"}
+    rows = point_rows(sweep_dir)
+    have = sum(1 for r in rows if "Q" in r)
+    c = finding["check"]
+    ours, verdict, why = CHECKS[c["kind"]](c, rows, sweep_dir)
+    scope = _kn_scope(c, [r for r in rows if matches(r, c.get("where"))])
+    if scope and verdict != NOT_RUN:
+        verdict, why = "not comparable", scope + (f"; {why}" if why else "")
+    return {**out, "ours": ours, "verdict": verdict, "why": why, "points": f"{have}/{len(rows)}"}
+
+
+def _cell(text) -> str:
+    return str(text).replace("|", "\\|").replace("\n", " ")
+
+
+def _commit() -> str:
+    try:
+        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
+                              check=True, cwd=Path(__file__).parent).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def report(results: list[dict], runs: Path, findings_path: Path) -> str:
+    """The Markdown text of the report: a header (when, which commit, where the runs are, the counts
+    of each verdict) and one table row per finding."""
+    counts = {}
+    for r in results:
+        counts[r["verdict"]] = counts.get(r["verdict"], 0) + 1
+    lines = [
+        "# The thesis' findings against granpois",
+        "",
+        f"Written by `python -m granpois.thesis` (`make thesis-report`) on {output.now()} at commit {_commit()}, from "
+        f"the sweeps in `{runs}/` (`make thesis` runs `configs/thesis/*.toml` at reduced sizes; their comments give "
+        f"the thesis' sizes) and the findings in `{findings_path}`.",
+        "",
+        "Verdicts: **agrees** / **differs** at two standard errors (plus the tolerance of a value read off a thesis "
+        "figure); **not comparable** when our points do not reach the Knudsen numbers the claim is about or the "
+        "difference is within the errors at this size; **not yet run** when the points have no results. "
+        "Our numbers carry block-jackknife standard errors; the thesis gives none. Kn is Kn_enskog_mean = "
+        "λ_Enskog/W at the mean volume fraction.",
+        "",
+        "Counts: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())) + f" (of {len(results)}).",
+        "",
+        "| § | figure | parameters | thesis | ours | points done | verdict | why |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in results:
+        lines.append("| " + " | ".join(_cell(x) for x in (r["section"], r["figure"], r["parameters"], r["claim"],
+                                                            r["ours"] or "—", r["points"], r["verdict"],
+                                                            r["why"] or "—")) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m granpois.thesis", description=__doc__.splitlines()[0])
+    p.add_argument("--findings", type=Path, default=FINDINGS, help=f"findings file (default {FINDINGS})")
+    p.add_argument("--runs", type=Path, default=RUNS, help=f"directory of the sweeps (default {RUNS})")
+    p.add_argument("--out", type=Path, default=REPORT, help=f"report to write (default {REPORT})")
+    a = p.parse_args(argv)
+    try:
+        findings = load_findings(a.findings)
+    except ConfigError as exc:
+        print(f"granpois: error: {exc}", file=sys.stderr)
+        return 2
+    results = [evaluate(f, a.runs) for f in findings]
+    a.out.parent.mkdir(parents=True, exist_ok=True)
+    a.out.write_text(report(results, a.runs, a.findings))
+    done = sum(r["verdict"] != NOT_RUN for r in results)
+    print(f"wrote {a.out}: {len(results)} findings, {done} with results", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
