@@ -125,7 +125,7 @@ def check_trend(c, rows, sweep_dir):
     if len(pts) < 2:
         return "", NOT_RUN if len(pts) == 0 else "not comparable", f"{len(pts)} point(s) with results; need >= 2"
     x = np.array([math.log10(r[c["x"]]) if c.get("log") else r[c["x"]] for r in pts])
-    y = np.array([r[c["y"]] for r in pts])
+    y = np.array([abs(r[c["y"]]) if c.get("abs") else r[c["y"]] for r in pts])
     err = np.array([r.get(c["y"] + "_err", math.nan) for r in pts])
     sigma = err if np.all(np.isfinite(err) & (err > 0)) else None
     coef, cov = stats.polyfit(x, y, 1, sigma=sigma if sigma is not None else np.ones_like(y), cov=True)
@@ -133,7 +133,8 @@ def check_trend(c, rows, sweep_dir):
     se = math.sqrt(cov[0, 0]) if sigma is not None else math.nan
     verdict, why = _signed(slope, se, c.get("expect") == "increasing")
     per = "log10 " + c["x"] if c.get("log") else c["x"]
-    return f"d {c['y']} / d {per} = {_fmt(slope, se)} ({len(pts)} points)", verdict, why
+    of = f"|{c['y']}|" if c.get("abs") else c["y"]
+    return f"d {of} / d {per} = {_fmt(slope, se)} ({len(pts)} points)", verdict, why
 
 
 def check_power_law(c, rows, sweep_dir):
@@ -266,9 +267,9 @@ def _commit() -> str:
         return "unknown"
 
 
-def report(results: list[dict], runs: Path, findings_path: Path) -> str:
-    """The Markdown text of the report: a header (when, which commit, where the runs are, the counts
-    of each verdict) and one table row per finding."""
+def report(results: list[dict], runs: Path, findings_path: Path, note: str = "") -> str:
+    """The Markdown text of the report: a header (when, which commit, where the runs are, `note`, the
+    counts of each verdict) and one table row per finding."""
     counts = {}
     for r in results:
         counts[r["verdict"]] = counts.get(r["verdict"], 0) + 1
@@ -285,6 +286,7 @@ def report(results: list[dict], runs: Path, findings_path: Path) -> str:
         "Our numbers carry block-jackknife standard errors; the thesis gives none. Kn is Kn_enskog_mean = "
         "λ_Enskog/W at the mean volume fraction.",
         "",
+        *([note, ""] if note else []),
         "Counts: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())) + f" (of {len(results)}).",
         "",
         "| § | figure | parameters | thesis | ours | points done | verdict | why |",
@@ -302,6 +304,7 @@ def main(argv=None) -> int:
     p.add_argument("--findings", type=Path, default=FINDINGS, help=f"findings file (default {FINDINGS})")
     p.add_argument("--runs", type=Path, default=RUNS, help=f"directory of the sweeps (default {RUNS})")
     p.add_argument("--out", type=Path, default=REPORT, help=f"report to write (default {REPORT})")
+    p.add_argument("--note", default="", help="a paragraph for the header (e.g. how the runs differ from the configs)")
     a = p.parse_args(argv)
     try:
         findings = load_findings(a.findings)
@@ -310,7 +313,7 @@ def main(argv=None) -> int:
         return 2
     results = [evaluate(f, a.runs) for f in findings]
     a.out.parent.mkdir(parents=True, exist_ok=True)
-    a.out.write_text(report(results, a.runs, a.findings))
+    a.out.write_text(report(results, a.runs, a.findings, a.note))
     done = sum(r["verdict"] != NOT_RUN for r in results)
     print(f"wrote {a.out}: {len(results)} findings, {done} with results", file=sys.stderr)
     return 0

@@ -34,6 +34,8 @@ def test_normalised_slip_of_an_exact_parabola(tmp_path):
     assert r.whole["y_low.dUx_dn_over_U0"] == pytest.approx(dU(yc[0]) / U_0, rel=1e-8)
     assert r.whole["y_high.dUx_dn_over_U0"] == pytest.approx(-dU(yc[-1]) / U_0, rel=1e-8)
     assert r.whole["y_walls.U_w_over_U0"] == pytest.approx(exp_U[0] / U_0, rel=ROUNDOFF)  # symmetric flow
+    assert r.whole["y_low.T_w_over_T0"] == pytest.approx(r.fields["T"][0] / r.whole["T_0"], rel=ROUNDOFF)
+    assert r.whole["y_low.dT_dn_over_T0"] == pytest.approx(r.whole["y_low.dT_dn"] / r.whole["T_0"], rel=ROUNDOFF)
     # every frame has the same bin sums up to the +-delta offset, so the jackknife error is finite and small
     assert math.isfinite(r.whole_err["y_walls.U_w_over_U0"])
 

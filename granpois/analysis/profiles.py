@@ -306,14 +306,16 @@ def _wall(T, U, s, wall_fit: int) -> dict:
     return out
 
 
-NORMALISED_SLIP = ("U_w_over_U0", "dUx_dn_over_U0")
+NORMALISED_SLIP = ("U_w_over_U0", "dUx_dn_over_U0", "T_w_over_T0", "dT_dn_over_T0")
 
 
-def _normalised_slip(wall: dict, U_0) -> dict:
-    """The slip of thesis ch. 4 in centre-velocity units: U_w/U_0 (wall-bin over centre velocity) and
-    the slip gradient d(U/U_0)/dn at the wall bin (dUx_dn / U_0; along the inward normal, so positive
-    for a flow faster inside than at the wall). Per batch row, so they get jackknife errors."""
-    return {"U_w_over_U0": wall["U_w"] / U_0, "dUx_dn_over_U0": wall["dUx_dn"] / U_0}
+def _normalised_slip(wall: dict, U_0, T_0) -> dict:
+    """The wall values of thesis ch. 4 in centre units: U_w/U_0 (wall-bin over centre velocity), the
+    slip gradient d(U/U_0)/dn at the wall bin (dUx_dn / U_0; along the inward normal, so positive for a
+    flow faster inside than at the wall), T_w/T_0 and d(T/T_0)/dn. Per batch row, so they get jackknife
+    errors."""
+    return {"U_w_over_U0": wall["U_w"] / U_0, "dUx_dn_over_U0": wall["dUx_dn"] / U_0,
+            "T_w_over_T0": wall["T_w"] / T_0, "dT_dn_over_T0": wall["dT_dn"] / T_0}
 
 
 def _peak(T, s, centre_dist: float) -> tuple[dict, str]:
@@ -400,7 +402,7 @@ def _derive(s: dict, raw: dict, coords: dict, prof: dict, pcoords: dict, pshape:
             with np.errstate(invalid="ignore", divide="ignore"):
                 values["T_max_over_T0"] = peak["T_max"] / out["T_0"]
                 values["y_max_over_lambda0"] = peak["y_max"] / out["lambda_enskog_centre"]
-                values.update(_normalised_slip(values, out["U_0"]))
+                values.update(_normalised_slip(values, out["U_0"], out["T_0"]))
             out.update({f"{key}.{k}": v for k, v in values.items()})
         for k in ("U_w", "T_w", "dUx_dn", "dT_dn") + NORMALISED_SLIP:
             out[f"{name}_walls.{k}"] = 0.5 * (out[f"{name}_low.{k}"] + out[f"{name}_high.{k}"])
