@@ -246,7 +246,7 @@ def evaluate(finding: dict, runs: Path = RUNS) -> dict:
     if not (sweep_dir / "index.csv").exists():
         return {**out, "ours": "", "verdict": NOT_RUN, "why": f"{sweep_dir} not expanded", "points": "0/0"}
     rows = point_rows(sweep_dir)
-    have = sum(1 for r in rows if "Q" in r)
+    have = sum(1 for r in rows if r["has_summary"])
     c = finding["check"]
     ours, verdict, why = CHECKS[c["kind"]](c, rows, sweep_dir)
     scope = _kn_scope(c, [r for r in rows if matches(r, c.get("where"))])

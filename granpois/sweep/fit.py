@@ -28,18 +28,19 @@ def _number(text):
 
 
 def point_rows(sweep_dir: str | Path) -> list[dict]:
-    """One dict per point, in index order: index, name, the swept values (numbers where they parse)
-    and every number of the point's summary.toml (flatten_summary; none if it has no summary yet)."""
+    """One dict per point, in index order: index, name, has_summary (a readable summary.toml), the
+    swept values (numbers where they parse) and every number of the point's summary.toml
+    (flatten_summary; none if it has no summary yet)."""
     sweep_dir = Path(sweep_dir)
     doc, rows = read_sweep_dir(sweep_dir)
     out = []
     for row in rows:
-        values = {"index": int(row["index"]), "name": row["name"]}
+        values = {"index": int(row["index"]), "name": row["name"], "has_summary": False}
         values.update({k: _number(row.get(k)) for k in doc.get("keys", [])})
         path = sweep_dir / row["name"] / "summary.toml"
         if path.exists():
             try:
-                values.update(flatten_summary(tomllib.loads(path.read_text())))
+                values.update(flatten_summary(tomllib.loads(path.read_text())), has_summary=True)
             except tomllib.TOMLDecodeError:
                 pass
         out.append(values)
@@ -70,7 +71,7 @@ def fit_rows(rows: list[dict], y: str, x: str, by: tuple = (), x_range: tuple | 
         for r in members:
             xv, yv = _usable(r, x), _usable(r, y)
             if xv is None or yv is None:
-                skipped.append(f"{r['name']}: " + ("no summary yet" if y not in r and x not in r else
+                skipped.append(f"{r['name']}: " + ("no summary yet" if not r["has_summary"] else
                                                    f"{x} = {r.get(x)}, {y} = {r.get(y)} (need both > 0)"))
             elif x_range and not x_range[0] <= xv <= x_range[1]:
                 skipped.append(f"{r['name']}: {x} = {xv:.4g} outside {x_range[0]:g} .. {x_range[1]:g}")
