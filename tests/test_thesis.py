@@ -2,6 +2,7 @@
 fits across a sweep, iso-surfaces, multi-slice pattern labels and the findings report."""
 
 import csv
+import importlib.util
 import math
 
 import numpy as np
@@ -10,7 +11,8 @@ from click.testing import CliRunner
 
 from granpois.analysis import output, profiles, stats
 from granpois.cli import main
-from granpois.config import tomllib
+from granpois.config import from_dict, tomllib
+from granpois.errors import ConfigError
 from granpois.sweep import fit as fit_mod
 from test_bin import H, PROFILES, channel, exact_frames, write_run
 
@@ -177,6 +179,34 @@ def test_density_field_counts_particles_per_cell():
     assert nu[0, 0, 0] == pytest.approx(2.0 * math.pi / 6 / 8.0)
     assert nu[1, 1, 1] == pytest.approx(1.0 * math.pi / 6 / 8.0)
     assert nu.sum() == pytest.approx(3.0 * math.pi / 6 / 8.0)
+
+
+def test_run_density_field_of_a_synthetic_3d_run(tmp_path):
+    """A plates run (16 x 8 x 8 d) whose 2 frames hold a slab 3 < y < 5 of 20 000 spheres: on 8 x 4 x 4
+    cells (2 d each) every particle is counted and only the y-cells 1 and 2 (centres y = 3, 5) hold
+    any. The iso-surface at half the maximum interpolates between the empty centres y = 1, 7 and the full
+    ones y = 3, 5, so it lies at y = 1 + 2 (nu_max / 2) / nu_cell ~ 2 (and ~ 6); with ~310 particles
+    per cell and frame nu_max / nu_cell <= 1.25 (6 sigma of Poisson), so within 0.25 of y = 2 or 6."""
+    from granpois.analysis import isosurface
+
+    rng = np.random.default_rng(1)
+    cfg = from_dict({"geometry": "plates", "W_d": 8.0, "L_W": 2.0, "D_W": 1.0, "nu": 0.05})
+    n = 20000
+    pos = np.stack([rng.random((2, n)) * 16, 3.0 + 2.0 * rng.random((2, n)), rng.random((2, n)) * 8], -1)
+    run_dir = write_run(tmp_path / "r", cfg, np.array([0.0, 1.0]), pos, np.zeros_like(pos))
+    nu, spacing, origin = isosurface.run_density_field(run_dir, 0.0, 1.0, bins=(8, 4, 4))
+    np.testing.assert_allclose(spacing, 2.0)
+    np.testing.assert_allclose(origin, 1.0)
+    assert nu.sum() * 8.0 == pytest.approx(n * math.pi / 6)  # cell volume 8 d^3: every particle counted
+    assert nu[:, [0, 3], :].sum() == 0.0
+    one, _, _ = isosurface.run_density_field(run_dir, 0.9)  # the frame nearest t = 0.9, default bins
+    assert one.sum() * np.prod(np.array(cfg.box) / one.shape) == pytest.approx(n * math.pi / 6)
+    if importlib.util.find_spec("skimage") is not None:
+        s = isosurface.isosurface(nu, spacing, origin)
+        y = s.vertices[:, 1]
+        assert np.all((np.abs(y - 2.0) < 0.25) | (np.abs(y - 6.0) < 0.25)), (y.min(), y.max())
+    with pytest.raises(ConfigError, match="no frame"):
+        isosurface.run_density_field(run_dir, 5.0, 6.0)
 
 
 def test_isosurface_without_scikit_image_names_the_extra(monkeypatch):
