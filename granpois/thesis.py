@@ -252,6 +252,10 @@ def evaluate(finding: dict, runs: Path = RUNS) -> dict:
     scope = _kn_scope(c, [r for r in rows if matches(r, c.get("where"))])
     if scope and verdict != NOT_RUN:
         verdict, why = "not comparable", scope + (f"; {why}" if why else "")
+    warned = sum(1 for r in rows if r.get("bin_warnings", 0))
+    if warned and verdict != NOT_RUN:
+        why = (f"{why}; " if why else "") + (f"{warned} of {have} points' bin warns (e.g. a window short against the "
+                                             "mean flow's correlation time: error bars may be underestimates)")
     return {**out, "ours": ours, "verdict": verdict, "why": why, "points": f"{have}/{len(rows)}"}
 
 

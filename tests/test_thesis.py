@@ -107,6 +107,9 @@ def fake_sweep(root, points, keys):
             (root / name).mkdir()
             doc = {"flow": {}, "walls": {}}
             for k, v in summary.items():
+                if k == "warnings":
+                    doc["warnings"] = v
+                    continue
                 wall, _, field = k.rpartition(".")
                 (doc["walls"].setdefault(wall, {}) if wall else doc["flow"])[field] = v
             (root / name / "summary.toml").write_text(output.toml_text(doc))
@@ -385,6 +388,7 @@ def test_report_verdicts_on_a_fake_sweep(tmp_path):
                                                      "y_walls.U_w_err": 0.01 * U, "y_walls.T_w": 0.6,
                                                      "y_walls.T_w_err": 0.005}))
     points.append(({"e_n": 0.99, "W_d": 3200.0}, None))
+    points[0][1]["warnings"] = ["the window is too short for the blocking criterion"]
     runs = tmp_path / "runs"
     fake_sweep(runs / "slip", points, ("e_n", "W_d"))
     plates = fake_sweep(runs / "plates", [({"e_n": 0.85}, {"Q": 0.2})], ("e_n",))
@@ -397,6 +401,7 @@ def test_report_verdicts_on_a_fake_sweep(tmp_path):
     got = {f["id"]: thesis.evaluate(f, runs) for f in thesis.load_findings(findings)}
     assert got["slip-alpha"]["verdict"] == "agrees", got["slip-alpha"]
     assert got["slip-alpha"]["points"] == "10/11"
+    assert "1 of 10 points' bin warns" in got["slip-alpha"]["why"]
     assert got["slip-alpha-wrong"]["verdict"] == "differs"
     assert got["slip-en"]["verdict"] == "agrees"  # 2 x 0.273^0.87 = 0.65 against 1.6 x 0.273^0.73 = 0.62, 1 % errors
     assert got["slip-trend-wrong"]["verdict"] == "differs"
