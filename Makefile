@@ -107,7 +107,8 @@ clean: clean-cache
 
 ## thesis: the thesis-reproduction sweeps configs/thesis/ch*.toml (reduced sizes: chapters 3-4 about 2 h, chapter 5
 ## about 1 h on 2 cores, estimated) into runs/thesis/<name>/, each point resumable, then docs/thesis.md (make -j2 thesis;
-## THESIS_ONLY=ch4 runs only the configs whose names start so; make -k goes on past failed points)
+## THESIS_ONLY=ch4 runs only the configs whose names start so; make -k goes on past failed points; a larger t_end or
+## collisions_per_particle in a config extends the points already run)
 THESIS_ONLY ?= ch
 THESIS_RUNS ?= runs/thesis
 THESIS_NAMES := $(basename $(notdir $(wildcard configs/thesis/$(THESIS_ONLY)*.toml)))
@@ -115,7 +116,7 @@ thesis: $(addprefix thesis-sweep-,$(THESIS_NAMES))
 	$(BIN)/python -m granpois.thesis --runs $(THESIS_RUNS)
 
 thesis-sweep-%: $(STAMP)
-	$(BIN)/granpois sweep configs/thesis/$*.toml --out $(THESIS_RUNS)/$*
+	$(BIN)/granpois sweep configs/thesis/$*.toml --out $(THESIS_RUNS)/$* --extend
 	-$(MAKE) -k -C $(THESIS_RUNS)/$*
 
 ## thesis-report: docs/thesis.md from whatever points of runs/thesis/ are done (seconds; runs nothing)
