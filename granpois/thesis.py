@@ -220,6 +220,8 @@ def check_vdf_bimodal(c, rows, sweep_dir):
 def check_label(c, rows, sweep_dir):
     counts, n = {}, 0
     for r in rows:
+        if not matches(r, c.get("where")):
+            continue
         path = sweep_dir / r["name"] / "spectrum_summary.toml"
         if path.exists():
             n += 1

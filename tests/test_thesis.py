@@ -359,7 +359,7 @@ figure = "5.13"
 sweep = "plates"
 parameters = "plates"
 claim = "an asymmetric wave forms"
-check = { kind = "label", label = "asymmetric wave" }
+check = { kind = "label", label = "asymmetric wave", where = { e_n = 0.85 } }
 
 [[finding]]
 id = "missing"
@@ -391,9 +391,11 @@ def test_report_verdicts_on_a_fake_sweep(tmp_path):
     points[0][1]["warnings"] = ["the window is too short for the blocking criterion"]
     runs = tmp_path / "runs"
     fake_sweep(runs / "slip", points, ("e_n", "W_d"))
-    plates = fake_sweep(runs / "plates", [({"e_n": 0.85}, {"Q": 0.2})], ("e_n",))
+    plates = fake_sweep(runs / "plates", [({"e_n": 0.85}, {"Q": 0.2}), ({"e_n": 0.9}, {"Q": 0.2})], ("e_n",))
     (plates / "e_n=0.85" / "spectrum_summary.toml").write_text(
         output.toml_text({"label_counts": {"plug": 30, "asymmetric wave": 4, "slug": 0}}))
+    (plates / "e_n=0.9" / "spectrum_summary.toml").write_text(  # not at the finding's e_n: left out
+        output.toml_text({"label_counts": {"plug": 10, "asymmetric wave": 9}}))
     findings = tmp_path / "findings.toml"
     findings.write_text(FAKE_FINDINGS)
     out = tmp_path / "thesis.md"
