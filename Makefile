@@ -105,8 +105,8 @@ clean-cache:
 clean: clean-cache
 	rm -rf $(VENV) .pytest_cache
 
-## thesis: the thesis-reproduction sweeps configs/thesis/ch*.toml (reduced sizes: chapters 3-4 took 18 min, a chapter-5
-## point 6-7 min, on a shared 2-core Xeon, 2026-12-19) into runs/thesis/<name>/, each point resumable, then docs/thesis.md (make -j2 thesis;
+## thesis: the thesis-reproduction sweeps configs/thesis/ch*.toml (reduced sizes: chapters 3-4 took 18 min, chapter 5
+## 12 min, on a shared 2-core Xeon, 2026-12-19) into runs/thesis/<name>/, each point resumable, then docs/thesis.md (make -j2 thesis;
 ## THESIS_ONLY=ch4 runs only the configs whose names start so; make -k goes on past failed points; a larger t_end or
 ## collisions_per_particle in a config extends the points already run)
 THESIS_ONLY ?= ch
