@@ -4,12 +4,12 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test test-slow validate docs bench bench-scaling bench-thesis speed-error bench-lammps bench-report install clean clean-cache sweep sweep-mass-flow test-slurm
+.PHONY: demo test test-slow validate docs bench bench-scaling bench-thesis speed-error bench-lammps bench-report install clean clean-cache sweep sweep-mass-flow test-slurm thesis thesis-report
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
-	$(BIN)/pip install --quiet -e '.[test,plot,export]'
+	$(BIN)/pip install --quiet -e '.[test,plot,export,thesis]'
 	touch $(STAMP)
 
 install: $(STAMP)
@@ -105,3 +105,21 @@ clean-cache:
 
 clean: clean-cache
 	rm -rf $(VENV) .pytest_cache
+
+## thesis: the thesis-reproduction sweeps configs/thesis/ch*.toml (reduced sizes: chapters 3-4 took 18 min, chapter 5
+## 12 min, on a shared 2-core Xeon, 2026-12-19) into runs/thesis/<name>/, each point resumable, then docs/thesis.md (make -j2 thesis;
+## THESIS_ONLY=ch4 runs only the configs whose names start so; make -k goes on past failed points; a larger t_end or
+## collisions_per_particle in a config extends the points already run)
+THESIS_ONLY ?= ch
+THESIS_RUNS ?= runs/thesis
+THESIS_NAMES := $(basename $(notdir $(wildcard configs/thesis/$(THESIS_ONLY)*.toml)))
+thesis: $(addprefix thesis-sweep-,$(THESIS_NAMES))
+	$(BIN)/python -m granpois.thesis --runs $(THESIS_RUNS)
+
+thesis-sweep-%: $(STAMP)
+	$(BIN)/granpois sweep configs/thesis/$*.toml --out $(THESIS_RUNS)/$* --extend
+	-$(MAKE) -k -C $(THESIS_RUNS)/$*
+
+## thesis-report: docs/thesis.md from whatever points of runs/thesis/ are done (seconds; runs nothing)
+thesis-report: $(STAMP)
+	$(BIN)/python -m granpois.thesis --runs $(THESIS_RUNS)
