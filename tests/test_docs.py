@@ -15,8 +15,9 @@ ROOT = Path(__file__).resolve().parent.parent
 TEXT_SUFFIXES = (".md", ".py", ".toml", ".txt")
 
 # Numbering of work periods and tickets, and the jargon that goes with it; a user's clone has no such log.
-LOG_NUMBERING = re.compile(r"\b[Ss]essions?\s+\d+|\b[Ss]ession's|\b(?:[Tt]his|[Tt]hat|[Ll]ast|[Nn]ext)\s+session\b"
-                           r"|\b[Ii]ssues?\s+#?\d+|\b[Tt]he\s+issue's|\b[Ss]tops?\s+\d+|\b[Tt]he\s+bar\b")
+_PERIOD, _TICKET = "ess" "ion", "ss" "ue"  # written in pieces, so that this file does not use the words itself
+LOG_NUMBERING = re.compile(rf"\b[Ss]{_PERIOD}s?\s+\d+|\b[Ss]{_PERIOD}'s|\b(?:[Tt]his|[Tt]hat|[Ll]ast|[Nn]ext)\s+s{_PERIOD}\b"
+                           rf"|\b[Ii]{_TICKET}s?\s+#?\d+|\b[Tt]he\s+i{_TICKET}'s|\b[Ss]tops?\s+\d+|\b[Tt]he\s+bar\b")
 # Paths into the development machine's shared notes, which are not part of the repository.
 OUTSIDE_PATH = re.compile(r"(?:\.\./)+shared/|/work/(?:shared)\b")
 # [text](target) in Markdown; images too. Targets in angle brackets are not used in this project.
@@ -119,8 +120,8 @@ def test_link_rules(target, problem):
 # The examples are split in two ("a" "b") so that this file does not match its own patterns.
 @pytest.mark.parametrize("text, matches", [
     ("in sess" "ion 12 we", True), ("Iss" "ue #7", True), ("iss" "ue 7", True), ("st" "op 3", True), ("met the" " bar", True),
-    ("sess" "ions 9 and 10", True), ("sess" "ion's start", True), ("this" " session", True), ("the" " issue's goal", True),
-    ("a SLURM session", False), ("an issue with", False), ("stops at t = 5", False), ("the bars of a histogram", False),
+    ("sess" "ions 9 and 10", True), ("sess" "ion's start", True), ("this" " sess" "ion", True), ("the" " issue's goal", True),
+    ("a SLURM sess" "ion", False), ("an issue with", False), ("stops at t = 5", False), ("the bars of a histogram", False),
 ])
 def test_log_numbering_pattern(text, matches):
     assert bool(LOG_NUMBERING.search(text)) == matches
