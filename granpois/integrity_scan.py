@@ -15,7 +15,7 @@ CELL_SLACK = 1e-9  # relative to the box edge: round-off of a crossing's time an
 OK, FINITE, TIMES, WALLS, CELLS, LISTS, OVERLAP = range(7)
 
 _previous = numba.config.CACHE_DIR
-numba.config.CACHE_DIR = engine._cache_dir()  # decorated below while the cache points there
+numba.config.CACHE_DIR = engine.CACHE_DIR  # decorated below while the cache points there
 
 
 @njit(cache=True)

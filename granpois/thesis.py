@@ -186,9 +186,7 @@ def check_vdf_alpha(c, rows, sweep_dir):
             and t["method"] == "double_log" and t["status"] == "fitted"]
     if not vals:
         return "", "not comparable", f"no fitted {c['side']} tail of u_{c['component']} in the {c['bin']} bin"
-    v, e = _pooled(vals)
-    verdict, why = _value_verdict(v, e, c)
-    return f"alpha = {_fmt(v, e)}", verdict, why
+    return _pooled_row("alpha", vals, c)
 
 
 def check_vdf_kurtosis(c, rows, sweep_dir):
@@ -198,13 +196,17 @@ def check_vdf_kurtosis(c, rows, sweep_dir):
     vals = []
     for d in dirs:
         m = [r for r in _read_csv(d / "vdf_moments.csv") if r["component"] == c["component"]]
-        ys = np.array([float(r["y"]) for r in m])
-        W = 2.0 * float(np.median(ys))
-        row = m[int(np.argmin(ys))] if c["bin"] == "wall" else m[int(np.argmin(np.abs(ys - W / 2)))]
+        ys = np.array([float(r["y"]) for r in m])  # bin centres, symmetric about the channel's centre
+        row = m[int(np.argmin(ys))] if c["bin"] == "wall" else m[int(np.argmin(np.abs(ys - np.median(ys))))]
         vals.append((float(row["kurtosis"]), float(row["kurtosis_err"])))
+    return _pooled_row("kurtosis", vals, c)
+
+
+def _pooled_row(name, vals, c):
+    """(ours, verdict, why) for the points' (value, error) pairs pooled into one value."""
     v, e = _pooled(vals)
     verdict, why = _value_verdict(v, e, c)
-    return f"kurtosis = {_fmt(v, e)}", verdict, why
+    return f"{name} = {_fmt(v, e)}", verdict, why
 
 
 def check_vdf_bimodal(c, rows, sweep_dir):

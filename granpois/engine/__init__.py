@@ -22,6 +22,7 @@ _HERE = Path(__file__).resolve().parent
 
 
 def _cache_dir() -> str:
+    """numba's cache directory for this version of the engine's sources."""
     digest = hashlib.sha1()
     for path in sorted(_HERE.glob("*.py")):
         digest.update(path.read_bytes())
@@ -31,8 +32,9 @@ def _cache_dir() -> str:
     return os.path.join(base, "engine-" + digest.hexdigest()[:16])
 
 
+CACHE_DIR = _cache_dir()  # also for kernels outside the package that read engine.codes (integrity_scan)
 _previous = numba.config.CACHE_DIR
-numba.config.CACHE_DIR = _cache_dir()
+numba.config.CACHE_DIR = CACHE_DIR
 try:  # decorate every kernel while the cache directory points at this source version
     from . import bundles, calendar, cells, codes, collide, frame, loop, predict, reorder, roots  # noqa: F401
 finally:
