@@ -2,6 +2,9 @@
 
 import os
 import stat
+import subprocess
+import sys
+from pathlib import Path
 
 import pytest
 
@@ -32,7 +35,10 @@ def test_failed_write_keeps_the_old_file(tmp_path, monkeypatch):
 
 def test_temporary_names_differ_between_processes(tmp_path):
     name = temporary_name(tmp_path / "x")
-    assert str(os.getpid()) in name.name and name.parent == tmp_path
+    other = subprocess.run([sys.executable, "-c", "import sys; from granpois.io.files import temporary_name; "
+                            "print(temporary_name(sys.argv[1]))", str(tmp_path / "x")],
+                           capture_output=True, text=True, check=True).stdout.strip()
+    assert name.parent == tmp_path and Path(other).parent == tmp_path and Path(other) != name
 
 
 def test_mode_follows_the_umask(tmp_path):
