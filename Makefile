@@ -107,7 +107,7 @@ clean: clean-cache
 	rm -rf $(VENV) .pytest_cache
 
 ## thesis: the thesis-reproduction sweeps configs/thesis/ch*.toml (reduced sizes: chapters 3-4 took 18 min, chapter 5
-## 12 min, on a shared 2-core Xeon, 2026-12-19) into runs/thesis/<name>/, each point resumable, then docs/thesis.md (make -j2 thesis;
+## 12 min, on a shared 2-core Xeon, 2026-12-19) into runs/thesis/<name>/, each point resumable, then docs/THESIS.md (make -j2 thesis;
 ## THESIS_ONLY=ch4 runs only the configs whose names start so; make -k goes on past failed points; a larger t_end or
 ## collisions_per_particle in a config extends the points already run)
 THESIS_ONLY ?= ch
@@ -120,6 +120,6 @@ thesis-sweep-%: $(STAMP)
 	$(BIN)/granpois sweep configs/thesis/$*.toml --out $(THESIS_RUNS)/$* --extend
 	-$(MAKE) -k -C $(THESIS_RUNS)/$*
 
-## thesis-report: docs/thesis.md from whatever points of runs/thesis/ are done (seconds; runs nothing)
+## thesis-report: docs/THESIS.md from whatever points of runs/thesis/ are done (seconds; runs nothing)
 thesis-report: $(STAMP)
 	$(BIN)/python -m granpois.thesis --runs $(THESIS_RUNS)

@@ -376,7 +376,7 @@ def test_report_verdicts_on_a_fake_sweep(tmp_path):
     """Synthetic summaries (U_w = 2 Kn^0.87 for e_n = 0.99 and 1.6 Kn^0.73 for 0.9, 1 % noise, T_w = 0.6
     exactly with error 0.005; one point not run) and one spectrum summary: every finding gets the
     verdict its construction implies, and the report has one row per finding."""
-    from granpois import thesis
+    from granpois.thesis import findings as thesis, report
 
     rng = np.random.default_rng(2)
     points = []
@@ -399,7 +399,7 @@ def test_report_verdicts_on_a_fake_sweep(tmp_path):
     findings = tmp_path / "findings.toml"
     findings.write_text(FAKE_FINDINGS)
     out = tmp_path / "thesis.md"
-    assert thesis.main(["--findings", str(findings), "--runs", str(runs), "--out", str(out)]) == 0
+    assert report.main(["--findings", str(findings), "--runs", str(runs), "--out", str(out)]) == 0
     got = {f["id"]: thesis.evaluate(f, runs) for f in thesis.load_findings(findings)}
     assert got["slip-alpha"]["verdict"] == "agrees", got["slip-alpha"]
     assert got["slip-alpha"]["points"] == "10/11"
@@ -422,8 +422,8 @@ def test_the_thesis_findings_file_is_valid_and_names_existing_sweeps(tmp_path):
     configs/thesis/; an unknown check kind is refused naming the file and the finding."""
     from pathlib import Path
 
-    from granpois import thesis
     from granpois.errors import ConfigError
+    from granpois.thesis import findings as thesis
 
     path = Path(__file__).parents[1] / "configs" / "thesis" / "findings.toml"
     findings = thesis.load_findings(path)

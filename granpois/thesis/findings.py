@@ -1,33 +1,26 @@
-"""`python -m granpois.thesis`: the thesis-reproduction report, docs/thesis.md, from whatever sweep points are done.
+"""The thesis' findings (configs/thesis/findings.toml) checked against the sweep points that are done.
 
-Reads the findings (configs/thesis/findings.toml: section, figure, parameters, the thesis' claim and a
-check, whose kinds the file's header defines) and, per finding, the sweep directory runs/thesis/<sweep>/
-that configs/thesis/<sweep>.toml expands into (`make thesis`). Per finding it computes our number with
-its standard error from the points' summary.toml (granpois bin), vdf_tails.csv / vdf_moments.csv /
-vdf_summary.toml (granpois vdf) or spectrum_summary.toml (granpois spectrum), and a verdict: agrees,
-differs, not comparable (our points do not span what the claim needs, or the difference is within the
-errors), not yet run (no results). Writes one Markdown table row per finding; nothing else is changed.
+Per finding: our number with its standard error from the points' summary.toml (granpois bin),
+vdf_tails.csv / vdf_moments.csv / vdf_summary.toml (granpois vdf) or spectrum_summary.toml (granpois
+spectrum), and a verdict: agrees, differs, not comparable (our points do not span what the claim needs,
+or the difference is within the errors), not yet run (no results).
 """
 
 from __future__ import annotations
 
-import argparse
 import csv
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 
-from .analysis import output, stats
-from .config import tomllib
-from .errors import ConfigError
-from .sweep.fit import fit_rows, point_rows
+from ..analysis import stats
+from ..config import tomllib
+from ..errors import ConfigError
+from ..sweep.fit import fit_rows, point_rows
 
 FINDINGS = Path("configs/thesis/findings.toml")
 RUNS = Path("runs/thesis")
-REPORT = Path("docs/thesis.md")
 SIGMAS = 2.0  # a difference counts when it exceeds this many standard errors (plus the finding's tol)
 NOT_RUN = "not yet run"
 KN = "Kn_enskog_mean"
@@ -261,71 +254,3 @@ def evaluate(finding: dict, runs: Path = RUNS) -> dict:
         why = (f"{why}; " if why else "") + (f"{warned} of {have} points' bin warns (e.g. a window short against the "
                                              "mean flow's correlation time: error bars may be underestimates)")
     return {**out, "ours": ours, "verdict": verdict, "why": why, "points": f"{have}/{len(rows)}"}
-
-
-def _cell(text) -> str:
-    return str(text).replace("|", "\\|").replace("\n", " ")
-
-
-def _commit() -> str:
-    try:
-        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
-                              check=True, cwd=Path(__file__).parent).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
-
-
-def report(results: list[dict], runs: Path, findings_path: Path, note: str = "") -> str:
-    """The Markdown text of the report: a header (when, which commit, where the runs are, `note`, the
-    counts of each verdict) and one table row per finding."""
-    counts = {}
-    for r in results:
-        counts[r["verdict"]] = counts.get(r["verdict"], 0) + 1
-    lines = [
-        "# The thesis' findings against granpois",
-        "",
-        f"Written by `python -m granpois.thesis` (`make thesis-report`) on {output.now()} at commit {_commit()}, from "
-        f"the sweeps in `{runs}/` (`make thesis` runs `configs/thesis/*.toml` at reduced sizes; their comments give "
-        f"the thesis' sizes) and the findings in `{findings_path}`.",
-        "",
-        "Verdicts: **agrees** / **differs** at two standard errors (plus the tolerance of a value read off a thesis "
-        "figure); **not comparable** when our points do not reach the Knudsen numbers the claim is about or the "
-        "difference is within the errors at this size; **not yet run** when the points have no results. "
-        "Our numbers carry block-jackknife standard errors; the thesis gives none. Kn is Kn_enskog_mean = "
-        "λ_Enskog/W at the mean volume fraction.",
-        "",
-        *([note, ""] if note else []),
-        "Counts: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())) + f" (of {len(results)}).",
-        "",
-        "| § | figure | parameters | thesis | ours | points done | verdict | why |",
-        "|---|---|---|---|---|---|---|---|",
-    ]
-    for r in results:
-        lines.append("| " + " | ".join(_cell(x) for x in (r["section"], r["figure"], r["parameters"], r["claim"],
-                                                            r["ours"] or "—", r["points"], r["verdict"],
-                                                            r["why"] or "—")) + " |")
-    return "\n".join(lines) + "\n"
-
-
-def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m granpois.thesis", description=__doc__.splitlines()[0])
-    p.add_argument("--findings", type=Path, default=FINDINGS, help=f"findings file (default {FINDINGS})")
-    p.add_argument("--runs", type=Path, default=RUNS, help=f"directory of the sweeps (default {RUNS})")
-    p.add_argument("--out", type=Path, default=REPORT, help=f"report to write (default {REPORT})")
-    p.add_argument("--note", default="", help="a paragraph for the header (e.g. how the runs differ from the configs)")
-    a = p.parse_args(argv)
-    try:
-        findings = load_findings(a.findings)
-    except ConfigError as exc:
-        print(f"granpois: error: {exc}", file=sys.stderr)
-        return 2
-    results = [evaluate(f, a.runs) for f in findings]
-    a.out.parent.mkdir(parents=True, exist_ok=True)
-    a.out.write_text(report(results, a.runs, a.findings, a.note))
-    done = sum(r["verdict"] != NOT_RUN for r in results)
-    print(f"wrote {a.out}: {len(results)} findings, {done} with results", file=sys.stderr)
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
