@@ -13,7 +13,7 @@ from granpois.analysis import output, profiles, stats
 from granpois.cli import main
 from granpois.config import from_dict, tomllib
 from granpois.errors import ConfigError
-from granpois.sweep import fit as fit_mod
+from sweeps import fake_sweep
 from test_bin import H, PROFILES, channel, exact_frames, write_run
 
 ROUNDOFF = 1e-10
@@ -89,31 +89,6 @@ def test_power_law_exact_and_bad_input():
     assert f.alpha_err == pytest.approx(0.0, abs=1e-10)  # no residual, equal weights: scaled covariance 0
     with pytest.raises(ValueError, match="x > 0 and y > 0"):
         stats.power_law([1.0, 2.0], [1.0, -1.0])
-
-
-def fake_sweep(root, points, keys):
-    """A sweep directory as `granpois sweep` writes it (sweep.toml, index.csv) with, per point, a
-    summary.toml holding the given flat numbers (flow and wall values) — no runs."""
-    root.mkdir(parents=True, exist_ok=True)
-    (root / "sweep.toml").write_text(output.toml_text({"keys": list(keys), "analyses": {"bin": ""}}))
-    with open(root / "index.csv", "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(["index", "name", *keys, "config_hash"])
-        for i, (values, summary) in enumerate(points):
-            name = "_".join(f"{k}={values[k]:g}" for k in keys)
-            w.writerow([i, name, *(values[k] for k in keys), "x"])
-            if summary is None:
-                continue
-            (root / name).mkdir()
-            doc = {"flow": {}, "walls": {}}
-            for k, v in summary.items():
-                if k == "warnings":
-                    doc["warnings"] = v
-                    continue
-                wall, _, field = k.rpartition(".")
-                (doc["walls"].setdefault(wall, {}) if wall else doc["flow"])[field] = v
-            (root / name / "summary.toml").write_text(output.toml_text(doc))
-    return root
 
 
 def test_fit_command_on_a_fake_sweep(tmp_path):

@@ -231,9 +231,54 @@ def check_label(c, rows, sweep_dir):
             "" if got else f"no frame labelled {c['label']} (labels are a heuristic reading of the modes)")
 
 
+def profile_across(path: Path, y: str, across: str) -> tuple:
+    """(positions, values, errors) of column `y` of a fields.csv against the column `across`, averaged
+    over the other binned axes (the errors combined as independent)."""
+    groups: dict = {}
+    for row in _read_csv(path):
+        groups.setdefault(float(row[across]), []).append((float(row[y]), float(row.get(y + "_err", "nan"))))
+    pos = np.array(sorted(groups))
+    vals = np.array([np.mean([v for v, _ in groups[p]]) for p in pos])
+    errs = np.array([math.sqrt(sum(e * e for _, e in groups[p])) / len(groups[p]) for p in pos])
+    return pos, vals, errs
+
+
+def twin_peaks(pos, vals, errs) -> dict:
+    """The maximum of each half of a profile across a channel, its distance from its wall (the profile's
+    ends are one half-bin from the walls), and the centre's value (the middle bin or two): `symmetric`
+    when the two distances differ by at most one bin, `dip` when both peaks exceed the centre by more
+    than SIGMAS standard errors."""
+    n = len(pos)
+    half_bin = 0.5 * (pos[1] - pos[0])
+    lo, hi = slice(0, n // 2), slice((n + 1) // 2, n)
+    i_lo = int(np.argmax(vals[lo]))
+    i_hi = (n + 1) // 2 + int(np.argmax(vals[hi]))
+    mid = [n // 2] if n % 2 else [n // 2 - 1, n // 2]
+    centre = float(np.mean(vals[mid]))
+    centre_err = float(math.sqrt(np.sum(errs[mid] ** 2)) / len(mid))
+    d_lo = pos[i_lo] - (pos[0] - half_bin)
+    d_hi = (pos[-1] + half_bin) - pos[i_hi]
+    excess = [(vals[i] - centre) / math.hypot(errs[i], centre_err) for i in (i_lo, i_hi)]
+    return {"d_low": float(d_lo), "d_high": float(d_hi), "peaks": (float(vals[i_lo]), float(vals[i_hi])),
+            "centre": centre, "centre_err": centre_err, "symmetric": abs(d_lo - d_hi) <= 2 * half_bin + 1e-9,
+            "dip": min(excess) > SIGMAS}
+
+
+def check_twin_peaks(c, rows, sweep_dir):
+    dirs = _vdf_points(c, rows, sweep_dir, "fields.csv")
+    if not dirs:
+        return "", NOT_RUN, "no fields.csv"
+    res = [twin_peaks(*profile_across(d / "fields.csv", c["y"], c["across"])) for d in dirs]
+    ours = "; ".join(f"{c['y']} peaks {r['peaks'][0]:.4g} and {r['peaks'][1]:.4g} at {r['d_low']:.3g} and "
+                     f"{r['d_high']:.3g} d from the walls, centre {_fmt(r['centre'], r['centre_err'])}" for r in res)
+    ok = all(r["symmetric"] and r["dip"] for r in res)
+    why = "" if ok else "no two peaks equidistant from the centre with a dip between them beyond the errors"
+    return ours, "agrees" if ok else "differs", why
+
+
 CHECKS = {"compare": check_compare, "trend": check_trend, "power_law": check_power_law, "value": check_value,
           "vdf_alpha": check_vdf_alpha, "vdf_kurtosis": check_vdf_kurtosis, "vdf_bimodal": check_vdf_bimodal,
-          "label": check_label}
+          "label": check_label, "twin_peaks": check_twin_peaks}
 
 
 def evaluate(finding: dict, runs: Path = RUNS) -> dict:

@@ -1,5 +1,5 @@
-"""The registry of investigations: one per disagreement between the thesis and our runs, each written into
-docs/THESIS.md with what was tested and what it showed."""
+"""What an investigation of a disagreement between the thesis and our runs is and returns (the list of
+them is granpois.thesis.registry)."""
 
 from __future__ import annotations
 
@@ -30,8 +30,3 @@ class Investigation:
     title: str
     about: tuple[str, ...]
     run: Callable[[Path], Result]
-
-
-def registry() -> list[Investigation]:
-    """Every investigation, in the thesis' order (their modules are imported here, when asked for)."""
-    return []

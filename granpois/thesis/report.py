@@ -14,7 +14,7 @@ from pathlib import Path
 
 from ..analysis import output
 from ..errors import ConfigError
-from . import investigations
+from . import registry
 from .findings import FINDINGS, NOT_RUN, RUNS, evaluate, load_findings
 
 REPORT = Path("docs/THESIS.md")
@@ -34,7 +34,7 @@ def _commit() -> str:
 
 def investigations_text(runs: Path) -> str:
     """The investigations section: per investigation its title, status and text."""
-    items = investigations.registry()
+    items = registry.registry()
     if not items:
         return ""
     lines = ["", "## Investigations of the disagreements", ""]

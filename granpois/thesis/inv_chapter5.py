@@ -1,0 +1,120 @@
+"""Investigations of chapter 5: when the plates' sequence of density waves arrives against the initial
+temperature and the size, and which sign of beta_w the square duct's sequence needs."""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+from ..config import tomllib
+from ..sweep.fit import point_rows
+from .investigations import EXPLAINED, NOT_RUN, OPEN, Result
+
+# The thesis' times of its plates snapshots (§5.4.1, Figs. 5.8-5.14) and its square duct's (§5.4.2,
+# Figs. 5.18-5.25), in sqrt(d/g).
+PLATES_TIMES = {"double wave": 3.9, "plug": 6.4, "symmetric wave": 20.79, "asymmetric wave": 45.3, "slug": 225.3}
+DUCT_TIMES = {"square wave": 5.9, "plug": 10.9, "symmetric wave": 36.9, "asymmetric wave": 38.9, "slug": 70.2}
+NEAR = 2.0  # a first time "matches" the thesis' when within this factor of it
+
+
+def label_times(point_dir: Path) -> dict | None:
+    """{label: [times of the frames so labelled]} from a point's spectrum_labels.csv; None without it."""
+    path = point_dir / "spectrum_labels.csv"
+    if not path.exists():
+        return None
+    out: dict = {}
+    with open(path) as f:
+        for row in csv.DictReader(line for line in f if not line.startswith("#")):
+            out.setdefault(row["label"], []).append(float(row["time"]))
+    return out
+
+
+def first_times(times: dict, labels) -> dict:
+    """{label: the first time it is seen, or nan}."""
+    return {k: min(times[k]) if times.get(k) else math.nan for k in labels}
+
+
+def _cell(t: float) -> str:
+    return "—" if not math.isfinite(t) else f"{t:.0f}"
+
+
+def _points(runs: Path, sweep: str):
+    """(the point's config.toml, its label times) of every point of the sweep with spectrum labels."""
+    sweep_dir = Path(runs) / sweep
+    if not (sweep_dir / "index.csv").exists():
+        return []
+    out = []
+    for r in point_rows(sweep_dir):
+        times = label_times(sweep_dir / r["name"])
+        if times is not None:
+            cfg = tomllib.loads((sweep_dir / r["name"] / "config.toml").read_text())
+            out.append((cfg, times))
+    return out
+
+
+def matched(first: dict, thesis: dict) -> list[str]:
+    """The labels whose first time is within a factor NEAR of the thesis' time."""
+    return [k for k, t in thesis.items() if math.isfinite(first[k]) and 1 / NEAR <= first[k] / t <= NEAR]
+
+
+def plates_timing(runs: Path) -> Result:
+    pts = [(f"T0 = {c['T0']:g}, W/d = {c['W_d']:g}, e_n = {c['e_n']:g}", t)
+           for c, t in sorted(_points(runs, "ch5_plates_t0") + _points(runs, "ch5_plates"),
+                              key=lambda p: (p[0]["W_d"], p[0]["T0"], p[0]["e_n"]))]
+    if not pts:
+        return Result(NOT_RUN, "Neither ch5_plates_t0 nor ch5_plates has spectrum labels yet.")
+    labels = list(PLATES_TIMES)
+    lines = ["The first frame (t in sqrt(d/g), frames every 1.0) that `granpois spectrum --from 0` labels with each "
+             "pattern, plates, ν = 0.15, e_n = 0.85, β_w = −0.6, L:W:D = 2:1:1, started from a lattice with "
+             "Gaussian velocities at temperature T0 (the thesis states a lattice and random velocities, no "
+             "temperature). The thesis' times are those of its snapshots, so they bound its first times from above.",
+             "", "| run | " + " | ".join(labels) + " | within ×2 of the thesis |", "|---|" + "---|" * (len(labels) + 1),
+             "| the thesis | " + " | ".join(f"{PLATES_TIMES[k]:g}" for k in labels) + " | — |"]
+    best = []
+    for name, times in pts:
+        first = first_times(times, labels)
+        ok = matched(first, PLATES_TIMES)
+        best.append((len(ok), name))
+        lines.append(f"| {name} | " + " | ".join(_cell(first[k]) for k in labels) + f" | {len(ok)} of {len(labels)} |")
+    n_best, who = max(best)
+    lines.append("")
+    if n_best >= len(labels) - 1:
+        lines.append(f"{who} brings {n_best} of the {len(labels)} first times within a factor {NEAR:g} of the "
+                     "thesis' snapshots: the initial temperature (with the size) explains the timing.")
+        return Result(EXPLAINED, "\n".join(lines))
+    lines.append(f"At best ({who}) {n_best} of the {len(labels)} first times fall within a factor {NEAR:g} of the "
+                 "thesis' snapshot times. Open question: what initial state and time unit the thesis used; T0 "
+                 "over three decades does not close the gap, so the initial temperature alone does not explain it.")
+    return Result(OPEN, "\n".join(lines))
+
+
+def duct_sign(runs: Path) -> Result:
+    pts = sorted(_points(runs, "ch5_duct_square"), key=lambda p: (-p[0]["beta_w"], p[0]["e_n"]))
+    if not pts:
+        return Result(NOT_RUN, "ch5_duct_square has no spectrum labels yet.")
+    labels = list(DUCT_TIMES)
+    lines = ["The square duct (ν = 0.15, L:W:D = 2:1:1), whose β_w the thesis gives as +0.6 in §5.4.2's text and "
+             "−0.6 in Fig. 5.17's caption, run at both: the first time of each label (`granpois spectrum --from "
+             "0`) and how many frames carry it.", "",
+             "| run | " + " | ".join(labels) + " |", "|---|" + "---|" * len(labels),
+             "| the thesis (snapshot times) | " + " | ".join(f"{DUCT_TIMES[k]:g}" for k in labels) + " |"]
+    seen = {}
+    for cfg, times in pts:
+        first = first_times(times, labels)
+        beta = cfg["beta_w"]
+        seen[beta] = max(seen.get(beta, []), matched(first, DUCT_TIMES), key=len)
+        lines.append(f"| β_w = {beta:+g}, e_n = {cfg['e_n']:g}, W/d = {cfg['W_d']:g} | " + " | ".join(
+            f"{_cell(first[k])} ({len(times.get(k, []))} frames)" if times.get(k) else "—" for k in labels) + " |")
+    lines.append("")
+    counts = {b: len(v) for b, v in seen.items()}
+    winner = max(counts, key=counts.get)
+    if counts[winner] >= 3 and all(c < counts[winner] for b, c in counts.items() if b != winner):
+        lines.append(f"β_w = {winner:+g} reproduces more of the sequence ({counts[winner]} of {len(labels)} labels "
+                     f"within a factor {NEAR:g} of the thesis' times): the figure's sign is the one that was run.")
+        return Result(EXPLAINED, "\n".join(lines))
+    lines.append("Neither sign reproduces the sequence in the thesis' order and timing ("
+                 + ", ".join(f"β_w = {b:+g}: {c} of {len(labels)} labels near the thesis' times" for b, c in counts.items())
+                 + "). Open question: whether the labeller reads a square wave that the thesis saw in its "
+                   "iso-surfaces only; the iso-surface figures of this report show the frames themselves.")
+    return Result(OPEN, "\n".join(lines))

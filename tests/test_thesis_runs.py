@@ -1,0 +1,150 @@
+"""The investigations that read runs' steady state and chapter 5's label times, on synthetic files with
+known answers: the energy drift, the collision count and energy balance of a window, two density peaks
+across a duct, and the first time of each pattern against the thesis' times."""
+
+import csv
+import math
+
+import numpy as np
+
+from granpois.analysis import output
+from granpois.thesis import findings, inv_chapter5, inv_steady
+from granpois.thesis.investigations import EXPLAINED, NOT_RUN, OPEN
+from sweeps import fake_sweep
+
+
+def test_energy_drift_recovers_a_linear_rise_and_finds_none_in_noise():
+    """e = 100 + 5 t/T + N(0, 1) over 8000 samples: a line through the 8 block means of a linear rise has
+    its slope, so the drift is 5 / 102.5 (the rise over the mean) within 3 errors; pure noise drifts less
+    than 3 errors and is not 'drifting'."""
+    rng = np.random.default_rng(1)
+    t = np.linspace(0.0, 1.0, 8000)
+    up = inv_steady.energy_drift(t, 100 + 5 * t + rng.normal(size=t.size))
+    assert abs(up["drift"] - 5.0 / 102.5) < 3 * up["drift_err"]
+    assert up["drift_err"] < 0.01 * up["drift"]
+    assert inv_steady.drifting(up)
+    flat = inv_steady.energy_drift(t, 100 + rng.normal(size=t.size))
+    assert abs(flat["drift"]) < 3 * flat["drift_err"] and not inv_steady.drifting(flat)
+
+
+def write_observables(point, t, ke, pairs, work, n):
+    import h5py
+
+    point.mkdir(parents=True, exist_ok=True)
+    with h5py.File(point / "run.h5", "w") as f:
+        for name, v in (("kinetic_energy", ke), ("pair_collisions", pairs), ("gravity_work", work)):
+            f[f"observables/{name}/time"] = t
+            f[f"observables/{name}/value"] = v
+        f["particles/all/position/value"] = np.zeros((len(t), n, 2))
+
+
+def test_window_stats_counts_the_window_only(tmp_path):
+    """A run of N = 50 with 10 pair collisions per unit time and gravity's work 4 per unit time, whose
+    kinetic energy rises by 2 per unit time until t = 10 and is then flat: over the window [10, 30] there
+    are 2 x 200 / 50 = 8 collisions per particle, no drift and no imbalance; over [0, 30] the imbalance is
+    20 / 120."""
+    t = np.arange(0.0, 31.0)
+    ke = np.minimum(2 * t, 20.0) + 100
+    point = tmp_path / "p"
+    write_observables(point, t, ke, 10 * t, 4 * t, 50)
+    (point / "summary.toml").write_text(output.toml_text({"window": {"t_from": 10.0, "t_to": 30.0}}))
+    s = inv_steady.window_stats(point)
+    assert s["collisions"] == 8.0 and s["imbalance"] == 0.0 and s["duration"] == 20.0
+    assert abs(s["drift"]) < 1e-12  # a flat energy: zero up to roundoff
+    (point / "summary.toml").write_text(output.toml_text({"window": {"t_from": 0.0, "t_to": 30.0}}))
+    assert math.isclose(inv_steady.window_stats(point)["imbalance"], 20.0 / 120.0)
+    assert inv_steady.window_stats(tmp_path / "none") is None
+
+
+def test_steady_state_table_flags_a_drifting_sweep(tmp_path):
+    """Two sweeps of one point each: a flat one and one whose energy doubles in the window; the report
+    names the second as drifting (OPEN) and lists both; with no sweep it is NOT_RUN."""
+    assert inv_steady.steady_state(tmp_path).status == NOT_RUN
+    t = np.arange(0.0, 101.0)
+    for name, ke in (("flat", np.full_like(t, 100.0)), ("rising", 100 + t)):
+        sweep = fake_sweep(tmp_path / name, [({"e_n": 0.9}, {"Q": 1.0})], ("e_n",))
+        point = sweep / "e_n=0.9"
+        write_observables(point, t, ke, t, 10 * t, 10)
+        doc = {"window": {"t_from": 0.0, "t_to": 100.0}, "flow": {"Q": 1.0}}
+        (point / "summary.toml").write_text(output.toml_text(doc))
+    res = inv_steady.steady_state(tmp_path)
+    assert res.status == OPEN and "remain in rising" in res.text and "| flat | 1 |" in res.text
+
+
+def duct_fields(path, nu_of_y):
+    """A fields.csv of a 9 x 3 (y, z) grid of a duct 9 d wide, nu(y) the same at every z, errors 0.001."""
+    with open(path, "w", newline="") as f:
+        f.write("# granpois bin (synthetic)\n")
+        w = csv.writer(f)
+        w.writerow(["y", "z", "nu", "nu_err"])
+        for i, nu in enumerate(nu_of_y):
+            for z in (0.5, 1.5, 2.5):
+                w.writerow([0.5 + i, z, nu, 0.001])
+
+
+def test_twin_peaks_of_a_profile_across_a_duct(tmp_path):
+    """Peaks 1.5 d from each wall above a centre 0.05 lower: symmetric with a dip (agrees); the same
+    with the right peak moved 3 bins inwards: not symmetric; a single central maximum: no dip."""
+    cases = {"twin": [0.15, 0.2, 0.17, 0.16, 0.15, 0.16, 0.17, 0.2, 0.15],
+             "shifted": [0.15, 0.2, 0.17, 0.16, 0.15, 0.2, 0.17, 0.16, 0.15],
+             "single": [0.1, 0.12, 0.14, 0.16, 0.2, 0.16, 0.14, 0.12, 0.1]}
+    res = {}
+    for name, prof in cases.items():
+        duct_fields(tmp_path / f"{name}.csv", prof)
+        res[name] = findings.twin_peaks(*findings.profile_across(tmp_path / f"{name}.csv", "nu", "y"))
+    assert res["twin"]["symmetric"] and res["twin"]["dip"]
+    assert res["twin"]["d_low"] == 1.5 and res["twin"]["d_high"] == 1.5
+    assert math.isclose(res["twin"]["centre_err"], 0.001 / math.sqrt(3))
+    assert not res["shifted"]["symmetric"]
+    assert not res["single"]["dip"]
+    sweep = fake_sweep(tmp_path / "rect", [({"e_n": 0.85}, {"Q": 1.0})], ("e_n",))
+    duct_fields(sweep / "e_n=0.85" / "fields.csv", cases["twin"])
+    c = {"kind": "twin_peaks", "y": "nu", "across": "y", "where": {"e_n": 0.85}}
+    ours, verdict, _ = findings.check_twin_peaks(c, findings.point_rows(sweep), sweep)
+    assert verdict == "agrees" and "1.5 and 1.5 d from the walls" in ours
+
+
+def label_sweep(root, configs, labels_of):
+    """A sweep whose points have config.toml (the given values) and spectrum_labels.csv (time, label)."""
+    keys = tuple(configs[0])
+    sweep = fake_sweep(root, [(c, {"Q": 1.0}) for c in configs], keys)
+    for c in configs:
+        point = sweep / "_".join(f"{k}={c[k]:g}" for k in keys)
+        (point / "config.toml").write_text(output.toml_text({"T0": 1.0, "W_d": 40.0, "e_n": 0.85, "beta_w": 0.6, **c}))
+        with open(point / "spectrum_labels.csv", "w", newline="") as f:
+            f.write("# granpois spectrum (synthetic)\n")
+            w = csv.writer(f)
+            w.writerow(["time", "label"])
+            for t, lab in labels_of(c):
+                w.writerow([t, lab])
+    return sweep
+
+
+def test_plates_timing_reads_first_times_against_t0(tmp_path):
+    """T0 = 1 shows each label first at 3x the thesis' time, T0 = 100 at 1.2x: the table has both rows,
+    T0 = 100 matches all five within a factor 2 (EXPLAINED); with only T0 = 1 it is OPEN."""
+    assert inv_chapter5.plates_timing(tmp_path).status == NOT_RUN
+    thesis = inv_chapter5.PLATES_TIMES
+    factor = {1.0: 3.0, 100.0: 1.2}
+    label_sweep(tmp_path / "ch5_plates_t0", [{"T0": 1.0}, {"T0": 100.0}],
+                lambda c: [(factor[c["T0"]] * t + dt, lab) for lab, t in thesis.items() for dt in (0, 1, 2)])
+    res = inv_chapter5.plates_timing(tmp_path)
+    assert res.status == EXPLAINED and "T0 = 100, W/d = 40" in res.text
+    first = inv_chapter5.first_times(inv_chapter5.label_times(tmp_path / "ch5_plates_t0" / "T0=1"), thesis)
+    assert all(math.isclose(first[k], 3 * t) for k, t in thesis.items())
+    assert "| T0 = 1, W/d = 40, e_n = 0.85 | 12 | 19 | 62 | 136 | 676 | 0 of 5 |" in res.text
+    (tmp_path / "ch5_plates_t0" / "T0=100" / "spectrum_labels.csv").unlink()
+    assert inv_chapter5.plates_timing(tmp_path).status == OPEN
+
+
+def test_duct_sign_names_the_sign_whose_sequence_matches(tmp_path):
+    """beta_w = -0.6 shows square wave, plug and slug near the thesis' times, +0.6 only a late plug:
+    EXPLAINED, naming -0.6; with both showing only the plug it is OPEN."""
+    thesis = inv_chapter5.DUCT_TIMES
+    seq = {-0.6: [(thesis[k], k) for k in ("square wave", "plug", "slug")], 0.6: [(90.0, "plug")]}
+    label_sweep(tmp_path / "ch5_duct_square", [{"beta_w": 0.6}, {"beta_w": -0.6}], lambda c: seq[c["beta_w"]])
+    res = inv_chapter5.duct_sign(tmp_path)
+    assert res.status == EXPLAINED and "β_w = -0.6 reproduces more" in res.text
+    seq[-0.6] = [(80.0, "plug")]
+    label_sweep(tmp_path / "again" / "ch5_duct_square", [{"beta_w": 0.6}, {"beta_w": -0.6}], lambda c: seq[c["beta_w"]])
+    assert inv_chapter5.duct_sign(tmp_path / "again").status == OPEN
