@@ -148,3 +148,25 @@ def test_duct_sign_names_the_sign_whose_sequence_matches(tmp_path):
     seq[-0.6] = [(80.0, "plug")]
     label_sweep(tmp_path / "again" / "ch5_duct_square", [{"beta_w": 0.6}, {"beta_w": -0.6}], lambda c: seq[c["beta_w"]])
     assert inv_chapter5.duct_sign(tmp_path / "again").status == OPEN
+
+
+def test_run_times_sum_every_segment_of_a_point(tmp_path):
+    """A point run, then extended (two finished lines; the run's wall time is cumulative, 3.5 s then 10 s),
+    and a point of another chapter stopped once (2 s): 10 s over one point for ch4, 2 s for ch5, with the
+    first and last line's times."""
+    from granpois.thesis import report
+
+    a = tmp_path / "ch4_slip" / "p0"
+    b = tmp_path / "ch5_plates" / "p0"
+    for d in (a, b):
+        d.mkdir(parents=True)
+    (a / "log.txt").write_text(
+        "2026-12-19 01:00:00  granpois 0.1.0: channel N = 64, t = 0 -> 10\n"
+        "2026-12-19 01:00:04  finished (t_end) at t = 10: 5 events, 1 pair and 1 wall collisions, 3.5 s wall\n"
+        "2026-12-19 02:00:00  resuming from checkpoint.h5 at t = 10\n"
+        "2026-12-19 02:00:07  finished (t_end) at t = 30: 9 events, 2 pair and 1 wall collisions, 10.0 s wall\n")
+    (b / "log.txt").write_text("2026-12-19 03:00:00  stopped (SIGTERM) at t = 4: 1 events, 2.0 s wall\n")
+    got = report.run_times(tmp_path)
+    assert got["ch4"] == {"points": 1, "wall_s": 10.0, "first": "2026-12-19 01:00:04", "last": "2026-12-19 02:00:07"}
+    assert got["ch5"]["wall_s"] == 2.0
+    assert "chapter 4: 1 points, 0 min" in report.runs_text(tmp_path)

@@ -8,6 +8,7 @@ then the investigations of the disagreements. Nothing else is changed.
 from __future__ import annotations
 
 import argparse
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -30,6 +31,34 @@ def _commit() -> str:
                               check=True, cwd=Path(__file__).parent).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
+
+
+_WALL = re.compile(r"^(\S+ \S+)\s+(?:finished|stopped).* ([0-9.]+) s wall")
+
+
+def run_times(runs: Path) -> dict:
+    """Per chapter (the sweep names' prefix, e.g. ch3): the points with a log, their summed wall time (per
+    point the last finished or stopped line of log.txt, whose wall time counts every earlier segment of
+    the run too) and the first and last such line's time."""
+    out: dict = {}
+    for log in sorted(Path(runs).glob("*/*/log.txt")):
+        chapter = log.parent.parent.name.split("_")[0]
+        c = out.setdefault(chapter, {"points": 0, "wall_s": 0.0, "first": None, "last": None})
+        c["points"] += 1
+        ends = [m for m in map(_WALL.match, log.read_text().splitlines()) if m]
+        if ends:
+            c["wall_s"] += float(ends[-1].group(2))
+            c["first"] = min(filter(None, (c["first"], ends[0].group(1))))
+            c["last"] = max(filter(None, (c["last"], ends[-1].group(1))))
+    return out
+
+
+def runs_text(runs: Path) -> str:
+    """One sentence per chapter: how many points, their summed run time and when they ran."""
+    parts = [f"chapter {ch.removeprefix('ch')}: {c['points']} points, {c['wall_s'] / 60:.0f} min of run time summed over them (finished "
+             f"between {c['first']} and {c['last']} UTC)" for ch, c in sorted(run_times(runs).items()) if c["first"]]
+    return ("Runs behind this report — " + "; ".join(parts) + ". Run time is each point's wall time, with up to "
+            "two points at once (`make -j2 thesis`).") if parts else ""
 
 
 def investigations_text(runs: Path) -> str:
@@ -55,8 +84,8 @@ def report(results: list[dict], runs: Path, findings_path: Path, note: str = "")
         "# The thesis' findings against granpois",
         "",
         f"Written by `python -m granpois.thesis` (`make thesis-report`) on {output.now()} at commit {_commit()}, from "
-        f"the sweeps in `{runs}/` (`make thesis` runs `configs/thesis/*.toml` at reduced sizes; their comments give "
-        f"the thesis' sizes) and the findings in `{findings_path}`.",
+        f"the sweeps in `{runs}/` (`make thesis` runs `configs/thesis/ch*.toml`: chapters 3-4 at reduced sizes, "
+        f"chapter 5 at the thesis' size; the configs' comments give the thesis' sizes) and the findings in `{findings_path}`.",
         "",
         "Verdicts: **agrees** / **differs** at two standard errors (plus the tolerance of a value read off a thesis "
         "figure); **not comparable** when our points do not reach the Knudsen numbers the claim is about or the "
@@ -65,6 +94,7 @@ def report(results: list[dict], runs: Path, findings_path: Path, note: str = "")
         "λ_Enskog/W at the mean volume fraction.",
         "",
         *([note, ""] if note else []),
+        *([ran, ""] if (ran := runs_text(runs)) else []),
         "Counts: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())) + f" (of {len(results)}).",
         "",
         "| § | figure | parameters | thesis | ours | points done | verdict | why |",
