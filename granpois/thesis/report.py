@@ -69,7 +69,7 @@ def investigations_text(runs: Path) -> str:
     lines = ["", "## Investigations of the disagreements", ""]
     for inv in items:
         res = inv.run(Path(runs))
-        lines += [f"### {inv.title}", "", f"*About:* {', '.join(inv.about)}. *Status:* **{res.status}**.", "",
+        lines += [f'<a id="inv-{inv.id}"></a>', "", f"### {inv.title}", "", f"*About:* {', '.join(inv.about)}. *Status:* **{res.status}**.", "",
                   res.text.strip(), ""]
     return "\n".join(lines)
 
@@ -100,10 +100,15 @@ def report(results: list[dict], runs: Path, findings_path: Path, note: str = "")
         "| § | figure | parameters | thesis | ours | points done | verdict | why |",
         "|---|---|---|---|---|---|---|---|",
     ]
+    about = {}
+    for inv in registry.registry():
+        for fid in inv.about:
+            about.setdefault(fid, []).append(f"[investigated](#inv-{inv.id})")
     for r in results:
+        why = "; ".join(filter(None, [r["why"], *about.get(r["id"], [])]))
         lines.append("| " + " | ".join(_cell(x) for x in (r["section"], r["figure"], r["parameters"], r["claim"],
                                                             r["ours"] or "—", r["points"], r["verdict"],
-                                                            r["why"] or "—")) + " |")
+                                                            why or "—")) + " |")
     return "\n".join(lines) + "\n" + investigations_text(runs)
 
 
