@@ -41,6 +41,8 @@ def load_findings(path: Path = FINDINGS) -> list[dict]:
         if f["check"].get("kind") not in CHECKS:
             raise ConfigError(f"{path}: finding {f['id']}: check kind {f['check'].get('kind')!r}; allowed: "
                               + ", ".join(CHECKS))
+        if f["check"]["kind"] == "qualitative" and not str(f["check"].get("reason", "")).strip():
+            raise ConfigError(f"{path}: finding {f['id']}: a qualitative check needs a reason (why our sweeps cannot check it)")
     return out
 
 
@@ -231,15 +233,23 @@ def check_label(c, rows, sweep_dir):
             "" if got else f"no frame labelled {c['label']} (labels are a heuristic reading of the modes)")
 
 
+def check_qualitative(c, rows, sweep_dir):
+    """A claim our sweeps cannot check (a shape, an equality, parameters no sweep has): why, from the row."""
+    return "", "not comparable", c["reason"]
+
+
 CHECKS = {"compare": check_compare, "trend": check_trend, "power_law": check_power_law, "value": check_value,
           "vdf_alpha": check_vdf_alpha, "vdf_kurtosis": check_vdf_kurtosis, "vdf_bimodal": check_vdf_bimodal,
-          "label": check_label}
+          "label": check_label, "qualitative": check_qualitative}
 
 
 def evaluate(finding: dict, runs: Path = RUNS) -> dict:
     """The finding with `ours`, `verdict`, `why` and `points` (done / all of its sweep) added."""
     sweep_dir = Path(runs) / finding["sweep"]
     out = dict(finding)
+    if finding["check"]["kind"] == "qualitative":  # reads no points
+        ours, verdict, why = check_qualitative(finding["check"], [], sweep_dir)
+        return {**out, "ours": ours, "verdict": verdict, "why": why, "points": "—"}
     if not (sweep_dir / "index.csv").exists():
         return {**out, "ours": "", "verdict": NOT_RUN, "why": f"{sweep_dir} not expanded", "points": "0/0"}
     rows = point_rows(sweep_dir)
