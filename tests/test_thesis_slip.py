@@ -94,6 +94,10 @@ def test_en_slopes_separate_raw_slip_from_the_slip_over_U0():
     assert row["slopes"]["U_w/sqrt(T_w)"][0] == pytest.approx(-4.9 / 5.0, rel=1e-9)
     assert math.isnan(row["slopes"]["U(wall), extrapolated"][0])  # no fields.csv: not estimated
     assert row["e_n"] == (0.6, 0.99) and row["n"] == 3
+    assert inv_slip.slip_status([row]) == EXPLAINED
+    # the slip a fixed fraction of U_0 less a constant: U_w/U_0 also grows as e_n falls, against the thesis
+    flat = [_point(0.015, e, 0.5 * (20 - 10 * e) - 0.5, 20 - 10 * e) for e in (0.6, 0.8, 0.99)]
+    assert inv_slip.slip_status(inv_slip.en_slopes(flat)) == OPEN
 
 
 def test_fixed_kn_interpolates_each_e_n_to_a_common_kn():

@@ -141,7 +141,8 @@ def en_slopes(points: list[dict]) -> list[dict]:
             continue
         row = {"nu": nu, "n": len(pts), "e_n": (pts[0]["e_n"], pts[-1]["e_n"]), "W": pts[0]["W"],
                "beta_w": pts[0]["beta_w"], "Kn_path": [p.get("Kn_path", math.nan) for p in pts], "slopes": {},
-               "values": {m: [p["measures"][m] for p in pts] for m in MEASURES}, "e_n_list": [p["e_n"] for p in pts]}
+               "values": {m: [p["measures"][m] for p in pts] for m in MEASURES}, "e_n_list": [p["e_n"] for p in pts],
+               "U_0": [(p.get("U_0", math.nan), p.get("U_0_err", math.nan)) for p in pts]}
         for m in MEASURES:
             v = np.array([p["measures"][m] for p in pts])
             s, se = weighted_slope([p["e_n"] for p in pts], v[:, 0], v[:, 1])
@@ -184,11 +185,20 @@ def _slope_table(rows: list[dict], sweep: str) -> list[str]:
 
 
 def _values_table(rows: list[dict]) -> list[str]:
-    lines = ["| nu | e_n | " + " | ".join(MEASURES) + " |", "|---|---|" + "---|" * len(MEASURES)]
+    lines = ["| nu | e_n | U_0 | " + " | ".join(MEASURES) + " |", "|---|---|---|" + "---|" * len(MEASURES)]
     for r in rows:
         for i, e in enumerate(r["e_n_list"]):
-            lines.append(f"| {r['nu']:g} | {e:g} | " + " | ".join(_fmt(*r["values"][m][i]) for m in MEASURES) + " |")
+            lines.append(f"| {r['nu']:g} | {e:g} | {_fmt(*r['U_0'][i])} | "
+                         + " | ".join(_fmt(*r["values"][m][i]) for m in MEASURES) + " |")
     return lines
+
+
+def slip_status(dilute: list[dict]) -> str:
+    """EXPLAINED when, over the dilute en_slopes rows, the raw U_w has the opposite sign to the thesis'
+    somewhere while U_w/U_0 has the thesis' sign somewhere and the opposite nowhere; else OPEN."""
+    words = {m: {r["slopes"][m][2] for r in dilute} for m in ("U_w", "U_w/U_0")}
+    over_u0 = "thesis" in words["U_w/U_0"] and "opposite" not in words["U_w/U_0"]
+    return EXPLAINED if "opposite" in words["U_w"] and over_u0 else OPEN
 
 
 def run_slip_en(runs: Path) -> Result:
@@ -206,10 +216,8 @@ def run_slip_en(runs: Path) -> Result:
             "|---|---|---|---|" + "---|" * len(MEASURES))
     body = [line for sweep, rows in tables.items() for line in _slope_table(rows, sweep)]
     words = {m: {r["slopes"][m][2] for r in dilute} for m in MEASURES}
-    reverses = [m for m in MEASURES if words[m] == {"thesis"}]
-    raw_opposite = "opposite" in words["U_w"]
     dense = [r for rows in tables.values() for r in rows if r["nu"] > DILUTE_NU]
-    kn_part = _fixed_kn_text(runs)
+    kn_part, kn_words = _fixed_kn_text(runs)
     text = [
         "The thesis (§4.1, Fig. 4.2a; W/d = 31, beta_w = -0.1, e_w = 1, nu = 0.003 and 0.015 dilute, 0.15 and 0.4 "
         "in the inset) says the slip velocity decreases with increasing dissipation in dilute flow and rises only "
@@ -235,35 +243,46 @@ def run_slip_en(runs: Path) -> Result:
         d = dense[0]
         (u_lo, _), (u_hi, _) = d["values"]["U_w"][0], d["values"]["U_w"][-1]
         (r_lo, _), (r_hi, _) = d["values"]["U_w/U_0"][0], d["values"]["U_w/U_0"][-1]
-        text += ["", f"Dense flow (nu = {d['nu']:g}, e_n {d['e_n'][0]:g} to {d['e_n'][1]:g}): the raw U_w changes by a "
-                     f"factor {u_lo / u_hi:.2f} (from {u_hi:.3g} at e_n = {d['e_n'][1]:g} to {u_lo:.3g}), which the thesis "
-                     f"would not call a slight, insignificant rise; U_w/U_0 changes by a factor {r_lo / r_hi:.2f}, which it would."]
-    if raw_opposite and "U_w/U_0" in reverses:
-        status = EXPLAINED
-        text += ["", "**Conclusion.** The raw wall-bin velocity grows as e_n falls because the whole flow speeds up "
-                     "(U_0 and Q grow: the dissipation cools the gas and lowers its viscosity). In units of the centre "
-                     "velocity, U_w/U_0, the slope has the thesis' sign beyond the errors in every dilute sweep, and the "
-                     "dense case turns from a large rise (raw) into the thesis' insignificant change; the thesis' own "
-                     "normalisation of the slip gradient, d(U_w/U_0)/dy, is the same. We read the thesis' U_w of "
-                     "Fig. 4.2a as U_w/U_0: the finding row 4.2-slip-en checks the raw U_w and should check "
-                     "y_walls.U_w_over_U0."]
+        text += ["", f"Dense flow (nu = {d['nu']:g}): as e_n falls from {d['e_n'][1]:g} to {d['e_n'][0]:g} the raw U_w "
+                     f"changes by a factor {u_lo / u_hi:.2f} ({u_hi:.3g} to {u_lo:.3g}), U_w/U_0 by a factor "
+                     f"{r_lo / r_hi:.2f} (slope: {d['slopes']['U_w/U_0'][2]}); the thesis sees a slight, insignificant rise."]
+    status = slip_status(dilute)
+    if status == EXPLAINED:
+        d = max(dilute, key=lambda r: r["e_n"][1] - r["e_n"][0])
+        (u0_lo, _), (u0_hi, _) = d["U_0"][0], d["U_0"][-1]
+        dense_ok = bool(dense) and all(r["slopes"]["U_w/U_0"][2] == "within errors"
+                                       and r["slopes"]["U_w"][2] == "opposite" for r in dense)
+        text += ["", "**Conclusion.** The raw wall-bin velocity grows as e_n falls because the whole flow speeds up: "
+                     f"at nu = {d['nu']:g} the centre velocity U_0 grows by a factor {u0_lo / u0_hi:.2f} from e_n = "
+                     f"{d['e_n'][1]:g} to {d['e_n'][0]:g} (a cooler gas is less viscous). In units of the centre velocity, "
+                     "U_w/U_0, the slope against e_n has the thesis' sign beyond the errors in the dilute sweeps that "
+                     "resolve it and the opposite sign in none"
+                     + ("; in dense flow U_w/U_0 does not change beyond the errors, as the thesis says of its inset, while "
+                        "the raw U_w rises steeply" if dense_ok else "") +
+                     ". The thesis names the slip gradient d(U_w/U_0)/dy (abstract, chapter 1), the same "
+                     "normalisation"
+                     + (", and at a fixed measured Kn (its Fig. 4.4b statement) U_w/U_0 is again higher for the "
+                        "quasi-elastic flow, beyond the errors (table above)" if kn_words.get(("Kn_path", "U_w/U_0")) == "thesis"
+                        else "") + ". We read the U_w of Fig. 4.2a as U_w/U_0: finding 4.2-slip-en "
+                     "checks the raw U_w and would agree with the thesis on y_walls.U_w_over_U0 (a change of its row "
+                     "for the reader to decide)."]
     else:
-        status = OPEN
         signs = "; ".join(f"{m}: {', '.join(sorted(words[m]))}" for m in MEASURES)
         text += ["", "**Open question.** No measure of the slip tested here has the thesis' sign beyond the errors in "
-                     f"every dilute sweep (signs per measure over the dilute rows: {signs}). Precisely: at W/d = 31, "
-                     "beta_w = -0.1, e_w = 1 and nu <= 0.015, does the wall-bin velocity fall as e_n falls in some "
-                     "unit the thesis used (it states none), or is Fig. 4.2a's sign a property of its longer runs "
-                     "(10^4 collisions per particle and e_n down to 0.1)? The raw U_w grows as e_n falls, with the "
-                     "slopes above."]
+                     f"a dilute sweep without the opposite sign in another (signs per measure over the dilute rows: {signs}). "
+                     "Precisely: at W/d = 31, beta_w = -0.1, e_w = 1 and nu <= 0.015, does the wall-bin velocity fall as "
+                     "e_n falls in some unit the thesis used (it states none), or is Fig. 4.2a's sign a property of its "
+                     "longer runs (10^4 collisions per particle and e_n down to 0.1)? The raw U_w grows as e_n falls, "
+                     "with the slopes above."]
     return Result(status, "\n".join(text))
 
 
-def _fixed_kn_text(runs: Path) -> str:
+def _fixed_kn_text(runs: Path) -> tuple[str, dict]:
     """At fixed Kn instead of fixed W: the KN_SWEEP's e_n at one common Kn, for Kn_enskog_mean (a fixed
-    W: it is set by the mean volume fraction) and Kn_path (a measured Kn that grows as e_n falls)."""
+    W: it is set by the mean volume fraction) and the measured Kn_path, Kn_path_with_walls (they grow as
+    e_n falls). The text and the sign word per (Kn, measure)."""
     if not (runs / KN_SWEEP / "index.csv").exists():
-        return f"At fixed Kn: {KN_SWEEP} not run under `{runs}/`."
+        return f"At fixed Kn: {KN_SWEEP} not run under `{runs}/`.", {}
     pts = _points(runs / KN_SWEEP)
     lines = [f"At fixed Kn instead of fixed W ({KN_SWEEP}: nu = 0.01, L/d = 500, beta_w = -0.1, widths swept for each "
              "e_n; each e_n's values interpolated linearly in log Kn to one Kn that all e_n reach). Kn_enskog_mean is "
@@ -273,6 +292,7 @@ def _fixed_kn_text(runs: Path) -> str:
              "Knudsen number is higher for lower values of e_n\"); they are also the closest to its Table 3.1 "
              "(next investigation):", "",
              "| Kn | at Kn | measure | per e_n | slope d/de_n |", "|---|---|---|---|---|"]
+    words = {}
     for kn_key in ("Kn_enskog_mean", "Kn_path", "Kn_path_with_walls"):
         for m in ("U_w", "U_w/U_0"):
             res = fixed_kn(pts, kn_key, m)
@@ -281,8 +301,9 @@ def _fixed_kn_text(runs: Path) -> str:
                 continue
             per = ", ".join(f"{e:g}: {_fmt(*v)}" for e, v in res["at"].items())
             s, se, w = res["slope"]
+            words[(kn_key, m)] = w
             lines.append(f"| {kn_key} | {res['kn']:.3g} | {m} | {per} | {_fmt(s, se)} ({w}) |")
-    return "\n".join(lines)
+    return "\n".join(lines), words
 
 
 # --- 2. the thesis against itself ---------------------------------------------------------------
