@@ -140,8 +140,8 @@ def test_particle_numbers_from_nu_and_the_sizes():
     assert inv_slip.n_disks(0.01, 500.0, 30.4) == pytest.approx(193.54, abs=0.01)
     assert inv_slip.n_spheres(0.15, 120.0, 60.0, 60.0) == pytest.approx(123758.9, abs=0.1)
     rows = {r[0]: r for r in inv_slip.caption_rows()}
-    assert rows["3.8"][6] == pytest.approx(0.1 * 187 * 63 / (math.pi / 4), rel=ROUNDOFF)
-    assert abs(rows["5.16 as printed, L:W:D = 1:15:1"][7]) > 0.9  # the printed ratio cannot hold N = 14000
+    assert rows["Fig. 3.8"][6] == pytest.approx(0.1 * 187 * 63 / (math.pi / 4), rel=ROUNDOFF)
+    assert abs(rows["Fig. 5.16 as printed, L:W:D = 1:15:1"][7]) > 0.9  # the printed ratio cannot hold N = 14000
 
 
 def test_enskog_kn_tends_to_the_dilute_disk_gas():
@@ -199,6 +199,7 @@ def test_the_coverage_investigation_reports_a_deleted_row(tmp_path):
     res = inv_slip.run_coverage(tmp_path / "runs", cut)
     assert res.status == OPEN and "4.5-merge (Fig. 4.5)" in res.text
     assert inv_slip.run_coverage(tmp_path / "runs", FINDINGS).status == EXPLAINED
+    assert inv_slip.run_coverage(tmp_path / "runs", tmp_path / "none.toml").status == NOT_RUN
 
 
 def test_the_registry_holds_the_three_investigations():

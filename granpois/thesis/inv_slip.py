@@ -16,6 +16,7 @@ import numpy as np
 
 from ..analysis import kinetic, stats
 from ..config import tomllib
+from ..errors import ConfigError
 from ..sweep.fit import point_rows
 from .findings import FINDINGS, SIGMAS, load_findings
 from .investigations import EXPLAINED, NOT_RUN, OPEN, Investigation, Result
@@ -224,7 +225,7 @@ def run_slip_en(runs: Path) -> Result:
         "slightly, insignificantly, in dense flow. It defines U_w as the velocity in the wall bin (bins of width d < w < 2d, "
         "eq. 2.22; no extrapolation to the wall), at fixed W (the length sets nu), so its Kn (Fig. 4.1a) changes with "
         "e_n; the running mean of eq. 4.7 (1.5 % of the bins) is for its wide, low-Kn channels (Fig. 4.4a) and "
-        "is less than one bin at W/d = 31 (21 bins). It states no unit for U_w, but its abstract and chapter 1 "
+        "is less than one bin at W/d = 31 (16 to 31 bins of d < w < 2d). It states no unit for U_w, but its abstract and chapter 1 "
         "name the slip gradient d(U_w/U_0)/dy, in units of the centre velocity U_0. Our sweeps use the thesis' "
         "beta_w = -0.1, W/d = 31 and e_w = 1 (L/d = 200 at nu = 0.015; configs/thesis/ch4_wall_en_nu.toml, "
         "ch4_slip_en_dilute.toml), U_w = the wall bin's mean velocity (granpois bin, 21 bins of 1.48 d, both walls "
@@ -324,17 +325,17 @@ def kn_enskog(nu: float, W: float, dim: int = 2) -> float:
 
 # (figure, nu, L/d, W/d, D/d or None, N the thesis states); L, W, D as the caption or its section gives them
 CAPTION_SIZES = (
-    ("2.10 (§2.6)", 0.565, 1.3 * 31.0, 31.0, None, 900),
-    ("3.6 (L/d = \"589.1.0\")", 0.01, 589.1, 200.0, None, 1500),
-    ("3.8", 0.1, 187.0, 63.0, None, 1500),
-    ("3.10", 0.3, 107.6, 36.5, None, 1500),
-    ("3.12", 0.001, 1000.0, 1570.0, None, 2000),
+    ("Fig. 2.10 (§2.6)", 0.565, 1.3 * 31.0, 31.0, None, 900),
+    ("Fig. 3.6 (L/d = \"589.1.0\")", 0.01, 589.1, 200.0, None, 1500),
+    ("Fig. 3.8", 0.1, 187.0, 63.0, None, 1500),
+    ("Fig. 3.10", 0.3, 107.6, 36.5, None, 1500),
+    ("Fig. 3.12", 0.001, 1000.0, 1570.0, None, 2000),
     ("Table 3.1, O(1): W/L = 0.0608", 0.01, 500.0, 0.0608 * 500, None, 200),
     ("Table 3.1, O(0.1): W/L = 0.782", 0.01, 500.0, 0.782 * 500, None, 2500),
     ("Table 3.1, O(0.01): W/L = 3.14", 0.01, 500.0, 3.14 * 500, None, 10000),
-    ("5.1-5.7 (L:W:D = 2:1:1, W/d = 60)", 0.15, 120.0, 60.0, 60.0, 125000),
-    ("5.16 read as L:W:D = 15:1:1", 0.06, 300.0, 20.0, 20.0, 14000),
-    ("5.16 as printed, L:W:D = 1:15:1", 0.06, 20.0 / 15.0, 20.0, 20.0, 14000),
+    ("Figs. 5.1-5.7 (L:W:D = 2:1:1, W/d = 60)", 0.15, 120.0, 60.0, 60.0, 125000),
+    ("Fig. 5.16 read as L:W:D = 15:1:1", 0.06, 300.0, 20.0, 20.0, 14000),
+    ("Fig. 5.16 as printed, L:W:D = 1:15:1", 0.06, 20.0 / 15.0, 20.0, 20.0, 14000),
 )
 
 TABLE_3_1 = (("O(1)", 0.0608, 1.204), ("O(0.1)", 0.782, 0.101), ("O(0.01)", 3.14, 0.039))  # (order, W/L, Kn)
@@ -604,7 +605,10 @@ def run_coverage(runs: Path, findings_path: Path = FINDINGS) -> Result:
     """Investigation 3: does every stated result of chapters 3-5 (with a figure) have a findings row?"""
     from .findings import evaluate  # the verdicts of the rows, as the report's table gives them
 
-    cov = coverage(load_findings(findings_path))
+    try:
+        cov = coverage(load_findings(findings_path))
+    except ConfigError as exc:
+        return Result(NOT_RUN, f"No findings to read: {exc}.")
     rows = cov["rows"]
     verdicts = {i: evaluate(f, runs)["verdict"] for i, f in rows.items()}
     lines = [f"The figures of chapters 3-5 (3.1-3.{FIGURES[3]}, 4.1-4.{FIGURES[4]}, 5.1-5.{FIGURES[5]}) against the rows "
