@@ -185,12 +185,13 @@ def _slope_table(rows: list[dict], sweep: str) -> list[str]:
     return lines
 
 
-def _values_table(rows: list[dict]) -> list[str]:
-    lines = ["| nu | e_n | U_0 | " + " | ".join(MEASURES) + " |", "|---|---|---|" + "---|" * len(MEASURES)]
-    for r in rows:
-        for i, e in enumerate(r["e_n_list"]):
-            lines.append(f"| {r['nu']:g} | {e:g} | {_fmt(*r['U_0'][i])} | "
-                         + " | ".join(_fmt(*r["values"][m][i]) for m in MEASURES) + " |")
+def _values_table(tables: dict[str, list[dict]]) -> list[str]:
+    lines = ["| sweep | nu | e_n | U_0 | " + " | ".join(MEASURES) + " |", "|---|---|---|---|" + "---|" * len(MEASURES)]
+    for sweep, rows in tables.items():
+        for r in rows:
+            for i, e in enumerate(r["e_n_list"]):
+                lines.append(f"| {sweep} | {r['nu']:g} | {e:g} | {_fmt(*r['U_0'][i])} | "
+                             + " | ".join(_fmt(*r["values"][m][i]) for m in MEASURES) + " |")
     return lines
 
 
@@ -237,7 +238,7 @@ def run_slip_en(runs: Path) -> Result:
         "the extrapolation is the weighted quadratic through the 5 bins nearest each wall, at the wall.",
         "",
         head, *body, "",
-        "The points:", "", *_values_table([r for rows in tables.values() for r in rows]), "",
+        "The points (U_0 the centre velocity, sqrt(g d)):", "", *_values_table(tables), "",
         kn_part,
     ]
     if dense:
@@ -374,6 +375,9 @@ ERRATA = (
     ("Figs. 3.15, 3.17 captions", "open circles = centre bin, stars = wall bin", "§3.3.1's text: open circles = "
      "wall bin, stars = centre bin", "the text's: the lower exponents (1.84-1.9) are the wall bin's, as the text "
      "attributes them to the wall roughness", None),
+    ("§3.1", "'in all simulations in this chapter the length is kept constant (L/d = 500)'", "§3.2.1 uses L/d = 200 "
+     "and 60 for nu = 0.1 and 0.3, §3.2.2 L/d = 589.1, 187, 107.6 and 1000, Fig. 3.23 L/d = 1000", "each "
+     "figure's own L/d (L/d = 500 for Figs. 3.1, 3.2, 3.14-3.22)", None),
     ("Fig. 3.6 caption", "L/d = 589.1.0", "a typo; N = 1500 at nu = 0.01, W/d = 200 needs L/d = 589.05, and §3.2.2's "
      "L:W = 2.94:1 gives 588", "L/d = 589.1 (L_W = 2.9455)", ("ch3_bimodality_nu0.01.toml", "L_W", None)),
     ("§3.2.2", "L:W = 2.94:1 for nu = 0.01, 0.1, 0.3", "Fig. 3.8's L/d = 187, W/d = 63 is L:W = 2.97:1 (Fig. 3.10: "
