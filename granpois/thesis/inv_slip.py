@@ -1,8 +1,9 @@
-"""Three investigations for docs/THESIS.md: the sign of chapter 4's slip against e_n (Fig. 4.2a), the
-places where the thesis contradicts itself (and which value our configs take), and the coverage of
-chapters 3-5 by configs/thesis/findings.toml.
+"""Three investigations for docs/THESIS.md: chapter 4's slip against e_n (Fig. 4.2a), the thesis'
+contradictions with the values our configs take, and the findings' coverage of chapters 3-5.
 
-Each `run_*` reads sweeps under `runs` (point_rows of granpois.sweep.fit, the points' fields.csv) and
+The slip investigation compares measures of U_w (raw, over U_0 or sqrt(T), extrapolated to the wall) at
+fixed W and at fixed Kn; the contradictions are a table (ERRATA) with the arithmetic that decides them;
+the coverage maps every figure of chapters 3-5 to the rows of configs/thesis/findings.toml. Each `run_*` reads sweeps under `runs` (point_rows of granpois.sweep.fit, the points' fields.csv) and
 the committed configs/findings; none runs a simulation. The helpers above them are pure functions.
 """
 
@@ -388,10 +389,10 @@ ERRATA = (
      "W/d = 25, 250, 2500 (N = 159, 1592, 15915; ch3_profiles_kn, ch3_vdf_en, ch3_vdf_beta_w)",
      ("ch3_vdf_en.toml", None, "2500.0")),
     ("Table 3.1 / Fig. 3.23 Kn", "Kn = 1.204 at W/d = 30.4 (beta_w = -0.5); Kn = 1.16 at W/d = 19.63 "
-     "(beta_w = 0)", "a narrower channel with a smaller Kn, and both differ from lambda_Enskog/W (0.91 and 1.41): "
+     "(beta_w = 0)", "a narrower channel with a smaller Kn, and both differ from lambda_Enskog/W (0.90 and 1.39): "
      "the thesis' Kn is a measured free path that depends on the walls (as its Figs. 3.2, 4.1 say)",
      "a measured free path (table below); the findings' kn_max/kn_min use Kn_enskog_mean, for which the "
-     "thesis' O(0.01) (Kn = 0.039) is 0.018", None),
+     "thesis' O(0.01) (Kn = 0.039) is 0.017", None),
     ("Fig. 3.23 caption", "peak value and position of P(u_x)", "the figure's title and §3.3.2: P(u_y) is the "
      "bimodal one", "u_y (finding 3.23-bimodal-vdf)", None),
     ("§2.6 / Fig. 2.10", "beta_w = 0.9 (text), -0.9 (caption)", "the validation case against the 2010 paper of "

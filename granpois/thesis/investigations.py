@@ -33,7 +33,10 @@ class Investigation:
 
 
 def registry() -> list[Investigation]:
-    """Every investigation, in the thesis' order (their modules are imported here, when asked for)."""
-    from . import inv_slip
+    """Every investigation: the `registry()` list of each module granpois/thesis/inv_*.py, in the modules'
+    name order. The modules are found by name when asked for, so they import this one and not the reverse."""
+    import importlib
+    import pkgutil
 
-    return [*inv_slip.registry()]
+    names = sorted(m.name for m in pkgutil.iter_modules([str(Path(__file__).parent)]) if m.name.startswith("inv_"))
+    return [inv for name in names for inv in importlib.import_module(f"{__package__}.{name}").registry()]
