@@ -277,6 +277,10 @@ def run_slip_en(runs: Path) -> Result:
                      "e_n falls in some unit the thesis used (it states none), or is Fig. 4.2a's sign a property of its "
                      "longer runs (10^4 collisions per particle and e_n down to 0.1)? The raw U_w grows as e_n falls, "
                      "with the slopes above."]
+        if words["U_w/U_0"] <= {"within errors", "thesis"} and EN_SWEEPS[1] not in tables:
+            text += ["", f"U_w/U_0 does not contradict the thesis here, but these points do not resolve its slope: "
+                         f"{EN_SWEEPS[1]} (configs/thesis/{EN_SWEEPS[1]}.toml: longer runs, e_n down to 0.3) is not "
+                         f"run under `{runs}/`."]
     return Result(status, "\n".join(text))
 
 
