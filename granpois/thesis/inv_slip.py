@@ -107,8 +107,11 @@ def point_measures(row: dict, fields: dict | None, W: float) -> dict[str, tuple[
     """The slip of one point (a point_rows row) in each of MEASURES: (value, standard error). The wall
     bin's U_w (both walls' mean, as y_walls of granpois bin) raw, over the centre velocity U_0 (the
     jackknife ratio of granpois bin) and over sqrt(T_w) or sqrt(T_0); and the extrapolation of U(y) to
-    the walls from fields.csv (nan without it), raw and over U_0."""
-    g = lambda k: (row.get(k, math.nan), row.get(k + "_err", math.nan))  # noqa: E731
+    the walls from fields.csv as written (nan without it; a smoothed profile if the sweep's bin smooths),
+    raw and over U_0."""
+    def g(k):
+        return row.get(k, math.nan), row.get(k + "_err", math.nan)
+
     (uw, euw), (u0, eu0), (tw, etw), (t0, et0) = g("y_walls.U_w"), g("U_0"), g("y_walls.T_w"), g("T_0")
     out = {"U_w": (uw, euw), "U_w/U_0": g("y_walls.U_w_over_U0"),
            "U_w/sqrt(T_w)": ratio(uw, euw, tw, etw, 0.5), "U_w/sqrt(T_0)": ratio(uw, euw, t0, et0, 0.5)}
