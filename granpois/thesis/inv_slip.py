@@ -3,7 +3,9 @@ contradictions with the values our configs take, and the findings' coverage of c
 
 The slip investigation compares measures of U_w (raw, over U_0 or sqrt(T), extrapolated to the wall) at
 fixed W and at fixed Kn; the contradictions are a table (ERRATA) with the arithmetic that decides them;
-the coverage maps every figure of chapters 3-5 to the rows of configs/thesis/findings.toml. Each `run_*` reads sweeps under `runs` (point_rows of granpois.sweep.fit, the points' fields.csv) and
+the coverage maps every figure of chapters 3-5 to the rows of configs/thesis/findings.toml.
+
+Each `run_*` reads sweeps under `runs` (point_rows of granpois.sweep.fit, the points' fields.csv) and
 the committed configs/findings; none runs a simulation. The helpers above them are pure functions.
 """
 
@@ -436,7 +438,8 @@ ERRATA = (
      "(an assumption: t_end = 250 for the thesis' 225.3)", None),
     ("§2.5 / §3.2", "'run for N*30000 collisions' / 'averaged over at least N*5000 collisions'", "our configs' "
      "comments (every chapter 3-4 config) give the thesis size as collisions_per_particle = 10000",
-     "30000 collisions per particle run, >= 5000 averaged (a thesis-size comment; the reduced runs are shorter)", ("ch4_wall_en_nu.toml", None, "collisions_per_particle = 10000.0")),
+     "30000 collisions per particle run, >= 5000 averaged (a thesis-size comment; the reduced runs are shorter)",
+     ("ch4_wall_en_nu.toml", None, "collisions_per_particle = 10000.0")),
 )
 
 
