@@ -82,18 +82,19 @@ def pixels(kind: str) -> tuple:
 
 
 @contextlib.contextmanager
-def figure(path: Path, kind: str):
-    """A constrained-layout Figure of SIZES[kind] in the thesis style, saved to `path` as PNG on exit."""
+def figure(path: Path, kind: str, size: tuple | None = None, dpi: int = DPI):
+    """A constrained-layout Figure of SIZES[kind] (or `size`, inches) in the thesis style, saved to `path`
+    as PNG at `dpi` on exit."""
     mpl = require_matplotlib()
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
     with mpl.rc_context(STYLE):
-        fig = Figure(figsize=SIZES[kind], dpi=DPI, layout="constrained")
+        fig = Figure(figsize=size or SIZES[kind], dpi=dpi, layout="constrained")
         FigureCanvasAgg(fig)
         yield fig
         with replacing(path) as tmp:
-            fig.savefig(tmp, format="png", dpi=DPI)
+            fig.savefig(tmp, format="png", dpi=dpi)
 
 
 def read_csv(path: Path, text: str | None = None) -> dict:

@@ -14,7 +14,7 @@ from pathlib import Path
 
 from ..analysis import output
 from ..errors import ConfigError
-from . import investigations
+from . import figures, investigations
 from .findings import FINDINGS, NOT_RUN, RUNS, evaluate, load_findings
 
 REPORT = Path("docs/THESIS.md")
@@ -45,9 +45,10 @@ def investigations_text(runs: Path) -> str:
     return "\n".join(lines)
 
 
-def report(results: list[dict], runs: Path, findings_path: Path, note: str = "") -> str:
+def report(results: list[dict], runs: Path, findings_path: Path, note: str = "", figures_md: str = "") -> str:
     """The Markdown text of the report: a header (when, which commit, where the runs are, `note`, the
-    counts of each verdict), one table row per finding, then the investigations."""
+    counts of each verdict), one table row per finding, the `figures_md` section (figures.section), then
+    the investigations."""
     counts = {}
     for r in results:
         counts[r["verdict"]] = counts.get(r["verdict"], 0) + 1
@@ -74,7 +75,7 @@ def report(results: list[dict], runs: Path, findings_path: Path, note: str = "")
         lines.append("| " + " | ".join(_cell(x) for x in (r["section"], r["figure"], r["parameters"], r["claim"],
                                                             r["ours"] or "—", r["points"], r["verdict"],
                                                             r["why"] or "—")) + " |")
-    return "\n".join(lines) + "\n" + investigations_text(runs)
+    return "\n".join(lines) + "\n" + (figures_md + "\n" if figures_md else "") + investigations_text(runs)
 
 
 def main(argv=None) -> int:
@@ -82,6 +83,8 @@ def main(argv=None) -> int:
     p.add_argument("--findings", type=Path, default=FINDINGS, help=f"findings file (default {FINDINGS})")
     p.add_argument("--runs", type=Path, default=RUNS, help=f"directory of the sweeps (default {RUNS})")
     p.add_argument("--out", type=Path, default=REPORT, help=f"report to write (default {REPORT})")
+    p.add_argument("--figures", type=Path, default=None,
+                   help="directory of the figures' PNGs (default: thesis/ next to the report)")
     p.add_argument("--note", default="", help="a paragraph for the header (e.g. how the runs differ from the configs)")
     a = p.parse_args(argv)
     try:
@@ -90,8 +93,12 @@ def main(argv=None) -> int:
         print(f"granpois: error: {exc}", file=sys.stderr)
         return 2
     results = [evaluate(f, a.runs) for f in findings]
+    fig_dir = a.figures if a.figures is not None else a.out.parent / "thesis"
+    drawn = figures.draw_all(a.runs, fig_dir)
     a.out.parent.mkdir(parents=True, exist_ok=True)
-    a.out.write_text(report(results, a.runs, a.findings, a.note))
+    a.out.write_text(report(results, a.runs, a.findings, a.note, figures.section(drawn, a.out.parent)))
     done = sum(r["verdict"] != NOT_RUN for r in results)
-    print(f"wrote {a.out}: {len(results)} findings, {done} with results", file=sys.stderr)
+    pngs = sum(len(d.paths) for d in drawn)
+    print(f"wrote {a.out}: {len(results)} findings, {done} with results; {pngs} figures in {fig_dir} "
+          f"({sum(d.status == figures.DRAWN for d in drawn)} of {len(drawn)} families drawn)", file=sys.stderr)
     return 0
