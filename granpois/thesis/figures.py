@@ -26,6 +26,7 @@ from typing import Callable
 
 import numpy as np
 
+from ..errors import GranpoisError
 from ..io.files import replacing
 from ..plots._common import errorbar, figure, read_csv, read_toml
 from ..sweep.fit import fit_rows, point_rows
@@ -797,8 +798,9 @@ def families() -> list[Family]:
     """Every family, in the thesis' order."""
     return [
         Family("fig3_1", "3.1", "Mean fields at three Knudsen numbers",
-               "T/T_0, U/U_0 and nu against y/W at the three widths (Kn ~ O(1), O(0.1)); nu = 0.01, e_n = 0.99, "
-               "beta_w = -0.5, L/d = 500. The thesis draws T (main panel), U and nu (insets).",
+               "T/T_0, U/U_0 and nu against y/W at the sweep's three widths (the thesis: Kn ~ O(1), O(0.1), O(0.01); "
+               "ours in the legend); nu = 0.01, e_n = 0.99, beta_w = -0.5, L/d = 500. The thesis draws T (main panel), "
+               "U and nu (insets).",
                ("ch3_profiles_kn",), profiles_kn_data, profiles_kn_draw),
         Family("fig3_2", "3.2, 3.3, 3.4", "Mass flow rate against Kn",
                "Q (eq. 3.3) against Kn (log axis), one line per beta_w; panels (a) beta_w >= 0, (b) beta_w < 0; "
@@ -867,7 +869,8 @@ def families() -> list[Family]:
 
 def draw_all(runs: Path, out_dir: Path, only: list | None = None) -> list[Drawn]:
     """Draws every family (or those whose id is in `only`) whose sweeps have results into out_dir;
-    a family whose data or drawing fails is reported FAILED with the error (and a line on stderr), not raised."""
+    a family whose data or drawing fails (unreadable tables, matplotlib or scikit-image not installed) is
+    reported FAILED with the error (and a line on stderr), not raised, so the report is still written."""
     out_dir = Path(out_dir)
     done = []
     for fam in families():
@@ -880,7 +883,7 @@ def draw_all(runs: Path, out_dir: Path, only: list | None = None) -> list[Drawn]
                 continue
             out_dir.mkdir(parents=True, exist_ok=True)
             done.append(Drawn(fam, DRAWN, fam.draw(data, out_dir)))
-        except (ValueError, KeyError, IndexError, OSError) as exc:
+        except (GranpoisError, ValueError, KeyError, IndexError, OSError) as exc:  # incl. a missing extra
             print(f"granpois.thesis: figure {fam.figures} not drawn: {type(exc).__name__}: {exc}", file=sys.stderr)
             done.append(Drawn(fam, FAILED, [], f"{type(exc).__name__}: {exc}"))
     return done
