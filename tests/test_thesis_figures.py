@@ -226,3 +226,37 @@ def test_bimodality_insets_from_the_summaries(tmp_path):
     np.testing.assert_allclose(v["lambda_0"][0], [19.8, 18.0, 16.0])
     np.testing.assert_allclose(v["T_0"], [[9.9, 9.0, 8.0], [0.1, 0.1, 0.1]])
     assert v["profiles"] == []  # no fields.csv
+
+
+def test_isosurface_of_the_first_frame_of_each_label(tmp_path):
+    """A plates run (32 x 16 x 16 d) whose frame at t = 0 holds a slab 4 < y < 8 of 20 000 spheres and
+    at t = 1 a slab 8 < y < 12, labelled plug and slug: one surface per label, from its own frame. On
+    cells of 4 d (y-centres 2, 6, 10, 14) the surface at half the maximum lies half-way between an empty
+    and a full cell centre, y = 4 and 8 (then 8 and 12), within 0.5 d: ~625 particles per cell and frame
+    (sd 4 %) move it by <= 4 d x 0.5 x 12 % (3 sd)."""
+    pytest.importorskip("skimage", reason="scikit-image (extra 'thesis') is not installed")
+    from PIL import Image
+
+    from granpois.config import from_dict
+    from test_bin import write_run
+
+    runs = tmp_path / "runs"
+    sweep = fake_sweep(runs / "ch5_plates", [({"e_n": 0.85}, {"Q": 0.1})], ("e_n",))
+    cfg = from_dict({"geometry": "plates", "W_d": 16.0, "L_W": 2.0, "D_W": 1.0, "nu": 0.05, "e_n": 0.85})
+    rng = np.random.default_rng(3)
+    n = 20000
+    pos = np.stack([rng.random((2, n)) * 32, np.stack([4.0, 8.0])[:, None] + 4.0 * rng.random((2, n)),
+                    rng.random((2, n)) * 16], -1)
+    d = write_run(sweep / "e_n=0.85", cfg, np.array([0.0, 1.0]), pos, np.zeros_like(pos))
+    d.joinpath("spectrum_labels.csv").write_text("time,label,slice,deciding_modes,dominant_modes,lead_snr\n"
+                                                 '0,plug,xy,"(0,1)","(0,1)",9\n1,slug,xy,"(1,0)","(1,0)",9\n')
+    data = F.isosurface_data(runs)
+    v = data[("ch5_plates", "plates")]
+    assert v["box"] == (32.0, 16.0, 16.0) and v["e_n"] == 0.85
+    assert [(lab, t) for lab, t, _ in v["frames"]] == [("plug", 0.0), ("slug", 1.0)]
+    for (_, _, s), planes in zip(v["frames"], ((4.0, 8.0), (8.0, 12.0))):
+        y = s.vertices[:, 1]
+        assert np.all(np.min([np.abs(y - p) for p in planes], axis=0) < 0.5), (y.min(), y.max())
+    (path,) = F.isosurface_draw(data, tmp_path)
+    with Image.open(path) as im:
+        assert im.format == "PNG" and im.size == (640, 330)  # 2 panels of 3.2 x 3 in (+ the title) at 100 dpi
