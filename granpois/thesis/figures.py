@@ -547,8 +547,8 @@ def vdf_bimodal_draw(data, out: Path) -> list:
 
 
 # --- Figs. 4.2, 4.3, 4.8, 4.9: wall values against e_n and beta_w at two nu ------------------------
-WALL = (("4.2", "U_w_over_U0", r"$U_w/U_0$", "Uw"), ("4.3", "dUx_dn_over_U0", r"$d(U/U_0)/dy|_w$", "dUw"),
-        ("4.8", "T_w_over_T0", r"$T_w/T_0$", "Tw"), ("4.9", "dT_dn_over_T0", r"$d(T/T_0)/dy|_w$", "dTw"))
+WALL = (("4.2", "U_w_over_U0", r"$U_w/U_0$", "Uw"), ("4.3", "dUx_dn_over_U0", r"$d(U/U_0)/d(y/d)|_w$", "dUw"),
+        ("4.8", "T_w_over_T0", r"$T_w/T_0$", "Tw"), ("4.9", "dT_dn_over_T0", r"$d(T/T_0)/d(y/d)|_w$", "dTw"))
 
 
 def wall_data(runs: Path):
@@ -582,8 +582,8 @@ def wall_draw(data, out: Path) -> list:
 # --- Figs. 4.4-4.7, 4.10, 4.11: wall values against Kn, log-log, with the power-law fits ----------
 # (quantity, axis label, fit range in Kn or None): the thesis fits U_w over 0.01 <= Kn <= 0.32 and reads
 # the exponent of dU_w/dy as negative above Kn ~ 0.1
-SLIP = {"U": ("U_w_over_U0", r"$U_w/U_0$", (0.01, 0.32)), "dU": ("dUx_dn_over_U0", r"$|d(U/U_0)/dy|_w$", (0.1, 10.0)),
-        "T": ("T_w_over_T0", r"$T_w/T_0$", None), "dT": ("dT_dn_over_T0", r"$|d(T/T_0)/dy|_w$", None)}
+SLIP = {"U": ("U_w_over_U0", r"$U_w/U_0$", (0.01, 0.32)), "dU": ("dUx_dn_over_U0", r"$|d(U/U_0)/d(y/d)|_w$", (0.1, 10.0)),
+        "T": ("T_w_over_T0", r"$T_w/T_0$", None), "dT": ("dT_dn_over_T0", r"$|d(T/T_0)/d(y/d)|_w$", None)}
 MIN_FIT_POINTS = 3
 
 
@@ -626,11 +626,27 @@ def _slip_panel(ax, data, name, title):
                 label=f"fit {sym} = {f[by]:g}: $\\alpha = {f['alpha']:.2f}\\pm{f['alpha_err']:.2f}$")
     ax.set_xscale("log")
     ax.set_yscale("log")
+    _plain_log_ticks(ax)
     ax.set_xlabel(KN_LABEL)
     ax.set_ylabel(SLIP[name][1])
     ax.set_title(title, loc="left")
     if groups:
         ax.legend(loc="best", fontsize=6)
+
+
+def _plain_log_ticks(ax):
+    """Log-axis ticks as plain numbers (0.3, not 3 x 10^-1); on a span of less than ~1 decade the minor
+    ticks at 2, 3 and 5 x 10^k are labelled too. Call after the data are drawn (it reads the limits)."""
+    from matplotlib.ticker import FuncFormatter, NullFormatter
+
+    def minor(v, _):
+        lead = round(v / 10 ** math.floor(math.log10(v)), 6) if v > 0 else 0
+        return f"{v:g}" if lead in (2, 3, 5) else ""
+
+    for axis, (lo, hi) in ((ax.xaxis, ax.get_xlim()), (ax.yaxis, ax.get_ylim())):
+        axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+        short = lo > 0 and math.log10(hi / lo) < 1.2
+        axis.set_minor_formatter(FuncFormatter(minor) if short else NullFormatter())
 
 
 def _slip_draw(data, out: Path, layout) -> list:
@@ -841,8 +857,9 @@ def families() -> list[Family]:
                "W/d = 3.92 .. 19.63.", ("ch3_vdf_bimodal_kn",), vdf_bimodal_data, vdf_bimodal_draw),
         Family("fig4_2", "4.2, 4.3, 4.8, 4.9", "Wall values against e_n and beta_w",
                "U_w/U_0 (Fig. 4.2), d(U/U_0)/dy at the wall (4.3), T_w/T_0 (4.8), d(T/T_0)/dy at the wall (4.9; "
-               "gradients along the inward normal), (a) against e_n at beta_w = -0.1 and (b) against beta_w at "
-               "e_n = 0.99, one line per nu; W/d = 31. Wall values are the wall bin's, mean of the two walls.",
+               "gradients per d along the inward normal, from bin's fit over the wall rows), (a) against e_n at "
+               "beta_w = -0.1 and (b) against beta_w at e_n = 0.99, one line per nu; W/d = 31. Wall values are the "
+               "wall bin's, mean of the two walls.",
                ("ch4_wall_en_nu", "ch4_wall_beta_w_nu"), wall_data, wall_draw),
         Family("fig4_5", "4.4b, 4.5, 4.6, 4.10", "Slip and wall temperature against Kn for several e_n",
                "U_w/U_0 (Figs. 4.4b, 4.5), |d(U/U_0)/dy|_w (4.6), T_w/T_0 and |d(T/T_0)/dy|_w (4.10) against Kn, "
@@ -862,8 +879,8 @@ def families() -> list[Family]:
         Family("fig5_iso", "5.8-5.14, 5.18-5.25", "Density iso-surfaces of the patterns",
                "The iso-surface nu = 0.5 nu_max (as the thesis' isocontours) of the one frame that first carries each "
                "label, e_n = 0.85, from the particles of that frame binned on cells of ~4 d; x along the flow, y (the "
-               "walls' normal) upwards, z the depth (walls at y = 0, W, and in the ducts at z = 0, D too).", ("ch5_plates", "ch5_duct_square", "ch5_duct_rect"),
-               isosurface_data, isosurface_draw),
+               "walls' normal) upwards, z the depth (walls at y = 0, W, and in the ducts at z = 0, D too).",
+               ("ch5_plates", "ch5_duct_square", "ch5_duct_rect"), isosurface_data, isosurface_draw),
     ]
 
 
