@@ -151,6 +151,8 @@ def test_draw_all_writes_pngs_and_lists_families_without_results(tmp_path):
     assert "![Fig. 3.2, 3.3, 3.4: fig3_2_Q_vs_Kn](thesis/fig3_2_Q_vs_Kn.png)" in text
     assert "### Fig. 3.1: Mean fields at three Knudsen numbers" in text
     assert "**not yet run**: no results in ch3_profiles_kn" in text
+    assert drawn["fig3_2"].note == "ch3_mass_flow_nu0.1, ch3_mass_flow_nu0.3: not yet run"
+    assert "*Sweeps without results:* ch3_mass_flow_nu0.1, ch3_mass_flow_nu0.3: not yet run." in text
 
 
 def test_report_has_the_figures_after_the_findings(tmp_path):

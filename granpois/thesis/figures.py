@@ -899,7 +899,9 @@ def draw_all(runs: Path, out_dir: Path, only: list | None = None) -> list[Drawn]
                 done.append(Drawn(fam, NOT_RUN, [], "no results in " + ", ".join(fam.sweeps)))
                 continue
             out_dir.mkdir(parents=True, exist_ok=True)
-            done.append(Drawn(fam, DRAWN, fam.draw(data, out_dir)))
+            missing = [s for s in fam.sweeps if not done_rows(Path(runs), s)[1]]
+            done.append(Drawn(fam, DRAWN, fam.draw(data, out_dir),
+                              f"{', '.join(missing)}: {NOT_RUN}" if missing else ""))
         except (GranpoisError, ValueError, KeyError, IndexError, OSError) as exc:  # incl. a missing extra
             print(f"granpois.thesis: figure {fam.figures} not drawn: {type(exc).__name__}: {exc}", file=sys.stderr)
             done.append(Drawn(fam, FAILED, [], f"{type(exc).__name__}: {exc}"))
@@ -919,6 +921,7 @@ def section(drawn: list[Drawn], report_dir: Path) -> str:
         f = d.family
         lines += [f"### Fig. {f.figures}: {f.title}", "", f"*Plotted:* {f.plotted}", ""]
         if d.status == DRAWN:
+            lines += [f"*Sweeps without results:* {d.note}.", ""] if d.note else []
             for p in d.paths:
                 rel = Path(os.path.relpath(p, report_dir)).as_posix()
                 lines += [f"![Fig. {f.figures}: {p.stem}]({rel})", ""]
