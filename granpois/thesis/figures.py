@@ -439,8 +439,9 @@ def vdf_beta_w_data(runs: Path):
 
 
 def _case_title(key, value):
-    other = r"$\beta_w = -0.9$, $e_n = {:g}$".format(value) if key == "e_n" else r"$e_n = 0.99$, $\beta_w = {:g}$".format(value)
-    return other + r", $\nu = 0.01$"
+    if key == "e_n":
+        return r"$\beta_w = -0.9$, $e_n = {:g}$, $\nu = 0.01$".format(value)
+    return r"$e_n = 0.99$, $\beta_w = {:g}$, $\nu = 0.01$".format(value)
 
 
 def _vdf_draw(data, out: Path) -> list:
@@ -673,7 +674,8 @@ def slip_beta_w_draw(data, out: Path) -> list:
 
 
 # --- chapter 5: E(t), the label timeline, iso-surfaces --------------------------------------------
-CH5 = (("ch5_plates", "plates", "5.7"), ("ch5_duct_square", "square duct", "5.17"), ("ch5_duct_rect", "rectangular duct", "—"))
+CH5 = (("ch5_plates", "plates", "5.7"), ("ch5_duct_square", "square duct", "5.17"),
+       ("ch5_duct_rect", "rectangular duct", ""))  # no E(t) figure of the rectangular duct
 MAX_LABELS = 6
 
 
@@ -732,7 +734,8 @@ def energy_draw(data, out: Path) -> list:
                     y = np.array([order.get(v, len(order)) for v in p["labels"]["label"]]) + 0.15 * (k - (len(pts) - 1) / 2)
                     bottom.plot(p["labels"]["t"], y, MARKERS[k], ms=2.5, color=colour, label=f"$e_n = {p['e_n']:g}$")
             top.set_ylabel(r"$E/(gd)$")
-            top.set_title(f"{title} (Fig. {fig_no}): mean kinetic energy; dotted: start of bin's steady window", loc="left")
+            top.set_title(f"{title}{f' (Fig. {fig_no})' if fig_no else ''}: mean kinetic energy; dotted: start of bin's "
+                          "steady window", loc="left")
             top.legend(loc="best")
             bottom.set_yticks(range(len(LABELS)), LABELS)
             bottom.tick_params(axis="y", which="minor", left=False, right=False)
@@ -829,8 +832,9 @@ def families() -> list[Family]:
                ("ch3_bimodality_nu0.01", "ch3_bimodality_nu0.1", "ch3_bimodality_nu0.3"),
                bimodality_en_data, bimodality_en_draw),
         Family("fig3_12", "3.12", "Temperature profiles against the wall roughness",
-               "T/T_0 against (y - W/2)/lambda_0, one line per beta_w (smoothed, as the thesis' main panel); "
-               "nu = 0.001, e_n = 0.6, W/d = 1570.", ("ch3_bimodality_beta_w",),
+               "T/T_0 against (y - W/2)/lambda_0, one line per beta_w (smoothed, as the thesis' main panel; its inset of "
+               "the raw profiles is not drawn: the sweep's bin writes the smoothed ones); nu = 0.001, e_n = 0.6, "
+               "W/d = 1570.", ("ch3_bimodality_beta_w",),
                bimodality_beta_w_data, bimodality_beta_w_draw),
         Family("fig3_13", "3.13", "Temperature profiles against the volume fraction",
                "T/T_0 against (y - W/2)/lambda_0, one line per nu; e_n = 0.9, beta_w = 0, W/d = 1570.",
