@@ -34,4 +34,5 @@ class Investigation:
 
 def registry() -> list[Investigation]:
     """Every investigation, in the thesis' order (their modules are imported here, when asked for)."""
-    return []
+    from . import inv_lengths
+    return [*inv_lengths.INVESTIGATIONS]
