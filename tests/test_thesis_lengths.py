@@ -123,3 +123,12 @@ def test_not_run_without_sweeps(tmp_path):
 def test_reads_a_real_sweep():
     res = L.fig_4_5(REAL_RUNS)
     assert res.status != NOT_RUN and "| U_w/U_0 | Kn_enskog_mean |" in res.text
+
+
+def test_bin_mean_lambda_averages_the_local_enskog_path(tmp_path):
+    f = tmp_path / "fields.csv"
+    f.write_text("# comment\ny,nu,T\n0.5,0.01,1\n1.5,0.02,1\n2.5,0,1\n")  # an empty bin (nu = 0) is left out
+    want = (L.lambda_formulas(0.01)["2D Enskog, Henderson g(d) (ours)"]
+            + L.lambda_formulas(0.02)["2D Enskog, Henderson g(d) (ours)"]) / 2
+    assert L.bin_mean_lambda(f) == pytest.approx(float(want), rel=1e-12)
+    assert math.isnan(L.bin_mean_lambda(tmp_path / "missing.csv"))

@@ -29,19 +29,17 @@ TOL_ALPHA = 0.02  # the thesis prints its exponents to two digits
 
 
 def contact_value_2d(nu, rule: str):
-    """g(d) of hard disks by `rule`: "none" (1, Boltzmann), "henderson" (granpois' own,
+    """g(d) of hard disks by `rule`: "henderson" (granpois' own,
     kinetic.contact_value), "verlet_levesque" (Henderson - nu^3 / (128 (1 - nu)^4), Verlet & Levesque
     1982), "carnahan_starling_3d" (the spheres' formula used for disks by mistake)."""
     nu = np.asarray(nu, dtype=np.float64)
-    if rule == "none":
-        return np.ones_like(nu)
     if rule == "henderson":
         return kinetic.contact_value(nu, 2)
     if rule == "verlet_levesque":
         return kinetic.contact_value(nu, 2) - nu**3 / (128.0 * (1.0 - nu) ** 4)
     if rule == "carnahan_starling_3d":
         return kinetic.contact_value(nu, 3)
-    raise ValueError(f"contact value rule {rule!r}: allowed none, henderson, verlet_levesque, carnahan_starling_3d")
+    raise ValueError(f"contact value rule {rule!r}: allowed henderson, verlet_levesque, carnahan_starling_3d")
 
 
 def lambda_formulas(nu) -> dict:
@@ -128,15 +126,52 @@ def _table_measured(runs: Path, widths: list) -> dict:
     rows = _rows(sweep)
     if not rows:
         return {}
-    out = {k: [] for k in (*MEASURED, "bin-averaged local λ_E")}
+    out = {k: [] for k in (*MEASURED, "bin-averaged local λ_E", "collisions per disk", "bin warnings")}
     for W in widths:
         match = [r for r in rows if math.isclose(_num(r, "W_d"), W, rel_tol=0.01)]
         r = match[0] if match else {}
+        out["collisions per disk"].append(_num(r, "collisions_per_particle"))
+        out["bin warnings"].append(_num(r, "bin_warnings"))
         for k in MEASURED:
             out[k].append((_num(r, k), _num(r, k + "_err")))
         out["bin-averaged local λ_E"].append(
             (bin_mean_lambda(sweep / r["name"] / "fields.csv") if r else math.nan, math.nan))
     return out
+
+
+def _closed_form_lines(widths: list, kn_t: list) -> tuple[list, list]:
+    """Table lines of Kn_thesis / (lambda / length) for every closed form and length, and those that reproduce."""
+    lines = ["Ratios Kn_thesis / (λ / length) for every closed-form λ at ν = 0.01 (1 = reproduced; within "
+             f"{TOL_KN:.0%} on all rows counts):", "",
+             "| λ | λ/d | length | row N = 200 | N = 2500 | N = 10000 |", "|---|---|---|---|---|---|"]
+    found = []
+    for name, lam in lambda_formulas(TABLE_NU).items():
+        lam = float(lam)
+        for length, ratios in kn_ratios([lam] * 3, widths, kn_t).items():
+            lines.append(f"| {name} | {lam:.2f} | {length} | " + " | ".join(f"{x:.3f}" for x in ratios) + " |")
+            if reproduces(ratios):
+                found.append(f"{name} over {length}")
+    return lines + [""], found
+
+
+def _measured_lines(measured: dict, widths: list, kn_t: list) -> tuple[list, list]:
+    """Table lines of the measured lambdas (_table_measured) and their ratios, and those that reproduce."""
+    if not measured:
+        return [f"The measured mean free paths need the sweep {TABLE_SWEEP} (not yet run here).", ""], []
+    coll, warn = measured.pop("collisions per disk"), measured.pop("bin warnings")
+    lines = ["Measured at Table 3.1's three points (sweep ch3_table_kn: " + ", ".join(_pm(c, digits=4) for c in coll)
+             + " pair collisions per disk against the thesis' ≥ 5000; bin warnings per point: "
+             + ", ".join(_pm(w) for w in warn) + "), λ and the same ratio over W:", "",
+             "| λ | row N = 200 | N = 2500 | N = 10000 |", "|---|---|---|---|"]
+    found = []
+    for name, vals in measured.items():
+        lines.append(f"| {name} | " + " | ".join(
+            f"{_pm(v, e)} d → {k / (v / W):.3f}" if math.isfinite(v) else "—"
+            for (v, e), W, k in zip(vals, widths, kn_t)) + " |")
+        for length, ratios in kn_ratios([v for v, _ in vals], widths, kn_t).items():
+            if reproduces(ratios):
+                found.append(f"measured {name} over {length}")
+    return lines + [""], found
 
 
 def table_3_1(runs: Path) -> Result:
@@ -145,55 +180,39 @@ def table_3_1(runs: Path) -> Result:
     kn_t = [r["Kn"] for r in TABLE_3_1]
     n = float(kinetic.number_density(TABLE_NU, 2))
     implied = [k * W for k, W in zip(kn_t, widths)]
+    printed = ", ".join(f"{r['W_over_L']:g}" for r in TABLE_3_1)
+    bins = [(W / r["bins"], r["bins"]) for r, W in zip(TABLE_3_1, widths) if r["bins"]]
     lines = [
-        "Table 3.1 lists, for ν = 0.01, L/d = 500 (e_n = 0.99, β_w = -0.5), N = 200, 2500, 10000 disks, a column "
-        "printed \"L/W\" = 0.0608, 0.782, 3.14 and Kn = 1.204, 0.101, 0.039. N π/(4 ν L) gives W/d = "
+        f"Table 3.1 lists, for ν = 0.01, L/d = 500 (e_n = 0.99, β_w = -0.5), N = "
+        + ", ".join(str(r["N"]) for r in TABLE_3_1) + f" disks, a column printed \"L/W\" = {printed} and Kn = "
+        + ", ".join(f"{k:g}" for k in kn_t) + ". N π/(4 ν L) gives W/d = "
         + ", ".join(f"{W:.1f}" for W in widths) + " (W/L = " + ", ".join(f"{W / TABLE_L:.4f}" for W in widths)
-        + "), so the column is W/L (0.0608 is (W - d)/L of the first row; the others match W/L to 0.4 %). The "
-        "table's Kn × W implies λ = " + ", ".join(f"{v:.1f}" for v in implied) + " d, i.e. λ n = "
-        + ", ".join(f"{v * n:.3f}" for v in implied) + ": not one function of the mean density, which all "
-        "three rows share.", "",
-        "Ratios Kn_thesis / (λ / length) for every closed-form λ at ν = 0.01 (1 = reproduced; within "
-        f"{TOL_KN:.0%} on all rows counts):", "",
-        "| λ | λ/d | length | row N = 200 | N = 2500 | N = 10000 |", "|---|---|---|---|---|---|"]
-    found = []
-    for name, lam in lambda_formulas(TABLE_NU).items():
-        lam = float(lam)
-        for length, ratios in kn_ratios([lam] * 3, widths, kn_t).items():
-            lines.append(f"| {name} | {lam:.2f} | {length} | " + " | ".join(f"{x:.3f}" for x in ratios) + " |")
-            if reproduces(ratios):
-                found.append(f"{name} over {length}")
-    measured = _table_measured(runs, widths)
-    lines.append("")
-    if measured:
-        lines += ["Measured at Table 3.1's three points (sweep ch3_table_kn, our reduced run lengths; the "
-                  "N = 10000 channel is not steady at 300 collisions per disk), the same ratios over W:", "",
-                  "| λ | row N = 200 | N = 2500 | N = 10000 |", "|---|---|---|---|"]
-        for name, vals in measured.items():
-            lams = [v for v, _ in vals]
-            lines.append(f"| {name} | " + " | ".join(
-                f"{_pm(v, e)} d → {k / (v / W):.3f}" if math.isfinite(v) else "—"
-                for (v, e), W, k in zip(vals, widths, kn_t)) + " |")
-            for length, ratios in kn_ratios(lams, widths, kn_t).items():
-                if reproduces(ratios):
-                    found.append(f"measured {name} over {length}")
-        lines.append("")
-    else:
-        lines += [f"The measured mean free paths need the sweep {TABLE_SWEEP} (not yet run here).", ""]
+        + f"), so the column is W/L ((W - d)/L = {(widths[0] - 1) / TABLE_L:.4f} for the first row; the others "
+        f"match W/L to {max(abs(r['W_over_L'] / (W / TABLE_L) - 1) for r, W in zip(TABLE_3_1[1:], widths[1:])):.1%}); "
+        "its bins (" + ", ".join(f"{b} bins of {w:.2f} d" for w, b in bins) + ") keep the thesis' rule d < w < 2d "
+        "at these widths. The table's Kn × W implies λ = " + ", ".join(f"{v:.1f}" for v in implied) + " d, i.e. "
+        "λ n = " + ", ".join(f"{v * n:.3f}" for v in implied) + ": not one function of the mean density, which all "
+        "three rows share.", ""]
+    more, found = _closed_form_lines(widths, kn_t)
+    lines += more
+    more, found_m = _measured_lines(_table_measured(runs, widths), widths, kn_t)
+    lines += more
+    found += found_m
     vals = lambda_formulas(TABLE_NU)
     enskog, half = float(vals["2D Enskog, Henderson g(d) (ours)"]), float(vals["no √2: 1/(2 n d)"])
     r_e = [k / (enskog / W) for k, W in zip(kn_t, widths)]
     r_h = [k / (half / W) for k, W in zip(kn_t, widths)]
     g_spread = max(float(contact_value_2d(TABLE_NU, r)) for r in ("henderson", "verlet_levesque",
                                                                  "carnahan_starling_3d")) - 1.0
+    off = max(abs(x / math.sqrt(2.0) - 1.0) for x in r_e[:2])
     lines.append(
         f"The contact value cannot matter at ν = 0.01: every g(d) above is within {g_spread:.1%} of 1. Against our "
         "Enskog λ/W the table's Kn is " + ", ".join(f"{x:.2f}" for x in r_e) + " times larger; the first two "
-        f"rows are √2 = {math.sqrt(2):.3f} within 4 %, i.e. they match 1/(2 n d) over W (ratios "
+        f"rows are √2 = {math.sqrt(2):.3f} times ours to {off:.1%}, i.e. they match 1/(2 n d) over W (ratios "
         + ", ".join(f"{x:.3f}" for x in r_h) + "), the mean free path that leaves out the √2 of the relative "
         f"speed. The third row is then still {r_h[2]:.2f} times too large: λ = {implied[2]:.1f} d = "
-        f"{implied[2] / half:.2f} × 1/(2 n d). 1/(2 n d) over a length of 1000 d gives 0.0393 (1000 d is "
-        "neither this channel's W nor L; it is the L/d of Fig. 3.13's channels).")
+        f"{implied[2] / half:.2f} × 1/(2 n d). 1/(2 n d) over a length of 1000 d would give {half / 1000:.4f} "
+        "(1000 d is neither this channel's W nor its L; it is the L/d of Fig. 3.13's channels).")
     if found:
         return Result(EXPLAINED, "\n".join(lines) + "\n\nReproduced on all three rows by: " + "; ".join(found) + ".")
     return Result(OPEN, "\n".join(lines) + (
@@ -275,13 +294,13 @@ def fig_3_13(runs: Path) -> Result:
              "| λ_0 | λ_0/d at ν = " + ", ".join(f"{v:g}" for v in nus) + " | y_max/λ_0 (thesis "
              + ", ".join(f"{k:g}" for k in t) + ") | χ² of ours = thesis (dof) | best factor c (ours × c = thesis) "
              "| χ²/dof with c |", "|---|---|---|---|---|---|"]
-    agree = []
+    agree, fits = [], {}
     for name, label in LAMBDA0.items():
         lams = [lambda0(r, name) for r in rows]
         if not all(math.isfinite(v) for v, _ in lams):
             continue
         q = [ratio(y, ey, lam, el if math.isfinite(el) else 0.0) for (y, ey), (lam, el) in zip(ys, lams)]
-        s = scale_fit([v for v, _ in q], [e for _, e in q], t)
+        s = fits[label] = scale_fit([v for v, _ in q], [e for _, e in q], t)
         lines.append(f"| {label} | " + ", ".join(f"{v:.0f}" for v, _ in lams) + " | "
                      + ", ".join(_pm(v, e, 2) for v, e in q) + f" | {s['chi2_1']:.1f} ({s['dof_1']}) | "
                      f"{_pm(s['c'], s['c_err'])} | {s['chi2_c']:.2f} |")
@@ -296,11 +315,15 @@ def fig_3_13(runs: Path) -> Result:
     if agree:
         return Result(EXPLAINED, "\n".join(lines) + "\n\nAll three agree with: " + "; ".join(agree) + ".")
     grow = (ys[-1][0] / t[-1] * nus[-1]) / (ys[0][0] / t[0] * nus[0])
+    best = min(fits, key=lambda k: fits[k]["chi2_c"])
+    b = fits[best]
     return Result(OPEN, "\n".join(lines) + "\n\nNo single λ_0 (closed form at the centre or the mean density, or "
                   "measured) gives all three of the thesis' ratios within the errors. Open: at our y_max the thesis' "
                   f"ratios need a λ_0 whose product with ν grows {grow:.1f}-fold from ν = {nus[0]:g} to {nus[-1]:g}, "
-                  "while the thesis says y_max itself grows with ν (ours does not, beyond its errors); which λ_0 "
-                  "and which y_max did it use?")
+                  "while the thesis says y_max itself grows with ν (ours does not, beyond its errors). Closest in its "
+                  f"ν-dependence: {best} (χ²/dof = {b['chi2_c']:.2f} with a common factor), but the thesis' ratios "
+                  f"need it divided by c = {_pm(b['c'], b['c_err'])}. Which λ_0 and which y_max did the thesis use, "
+                  "and is our ν = 0.005 plug a transient of our short runs?")
 
 
 def _coll(sweep_dir: Path) -> str:
@@ -369,23 +392,32 @@ def fig_3_6(runs: Path) -> Result:
     steps = [(ys[i][0] - ys[i - 1][0]) / math.hypot(ys[i][1], ys[i - 1][1]) for i in range(1, len(ys))]
     q0 = [ratio(y, ey, *lambda0(r, "lambda_enskog_centre")) for (y, ey), r in zip(ys, rows)]
     dips = [(q0[i - 1][0] - q0[i][0]) for i in range(1, len(q0))]
-    hidden = min(SIGMAS * math.hypot(q0[i][1], q0[i - 1][1]) for i in range(1, len(q0)))
+    resolved = [SIGMAS * math.hypot(q0[i][1], q0[i - 1][1]) for i in range(1, len(q0))]
+    hidden = min(resolved)
     lines += ["", f"Shapes from the steps that exceed {SIGMAS:g} standard errors, in the order e_n falls. y_max itself: "
               f"{_named(sy, ens)} (steps of " + ", ".join(f"{s:+.1f}" for s in steps) + " standard errors). With our "
-              "λ_0 (Enskog at ν_0) the smallest step our errors resolve is " + f"{hidden:.2f} in y_max/λ_0; the "
-              "steps are " + ", ".join(f"{-d:+.2f}" for d in dips) + "."]
+              "λ_0 (Enskog at ν_0) the steps of y_max/λ_0 are " + ", ".join(f"{-d:+.2f}" for d in dips) + "."]
     thesis_like = [k for k, (sl, sq) in shapes.items() if sq.startswith("minimum") and sl.startswith("maximum")]
+    falling = [f"{k} (y_max/λ_0 {_named(sq, ens)}, λ_0 {_named(sl, ens)})" for k, (sl, sq) in shapes.items()
+               if sq.startswith(("maximum", "falling"))]
     partly = [k for k, (sl, _) in shapes.items() if sl.startswith("maximum")]
-    tail = (f"Our e_n stops at {ens[-1]:g}: the thesis' fast rise below e_n ≈ 0.3 is outside it.")
+    warned = sum(1 for r in rows if _num(r, "bin_warnings") > 0)
+    tail = (f"Our e_n stops at {ens[-1]:g}: the thesis' fast rise below e_n ≈ 0.3 is outside it, and our first step "
+            f"({ens[0]:g} to {ens[1]:g}) is coarser than the thesis' steps of 0.05, so a minimum between them is not "
+            f"excluded. {warned} of our {len(rows)} points' bin warns that its errors may be underestimates.")
     if thesis_like:
         return Result(EXPLAINED, "\n".join(lines) + "\n\nThe thesis' shapes (a minimum of the place, a maximum of "
                       "λ_0) follow with λ_0 = " + "; ".join(thesis_like) + ". " + tail)
     return Result(OPEN, "\n".join(lines) + "\n\n" + (
         ("A maximum of λ_0, as the thesis has, appears only with: " + "; ".join(partly) + ", and no definition "
          "gives a minimum of y_max/λ_0. ") if partly else "No definition gives the thesis' maximum of λ_0 or "
-        "minimum of y_max/λ_0. ") + "A slight decrease of the place smaller than the step our errors resolve "
-        "would be hidden in one run's scatter; the thesis shows no error bars, so whether its minimum exceeds a "
-        "single run's scatter cannot be told from the text. " + tail)
+        "minimum of y_max/λ_0. ") + ("A falling place, the thesis' \"initially decreases\", appears only with "
+        + "; ".join(falling) + ": its minimum would lie below our smallest e_n. " if falling else "") + f"One run's errors on our y_max/λ_0 are {min(e for _, e in q0):.2g}-"
+        f"{max(e for _, e in q0):.2g}: a dip between neighbouring e_n larger than {hidden:.2g}-{max(resolved):.2g} "
+        f"would show at {SIGMAS:g} standard errors, and none does. Unless the thesis' \"slight\" decrease is smaller than that (its "
+        "figure shows no error bars), it is not a single run's scatter at our run lengths; whether it is at the "
+        "thesis' cannot be told from its text. "
+        + tail)
 
 
 def _named(s: str, ens: list) -> str:
@@ -527,6 +559,10 @@ def fig_4_5(runs: Path) -> Result:
     n_thesis = 4 * 0.01 * 500.0 * w_thesis / math.pi
     lines += ["", f"The thesis' range down to Kn = {KN_RANGE[0]:g} needs W/d = λ_E/Kn = {w_thesis:.0f} (N ≈ "
               f"{n_thesis:.0f} disks at L/d = 500); our widest channel reaches Kn = {kn[0]:.3f}."]
+    if need:
+        lines[-1] += (f" To see whether the local slope reaches the thesis' α where the extrapolation puts it (Kn ≈ "
+                      f"{min(need):.2g}-{max(need):.2g}), widths up to W/d ≈ {lam / min(need):.0f} (N ≈ "
+                      f"{4 * 0.01 * 500.0 * lam / min(need) / math.pi:.0f}) would do.")
     lines += _gradient_lines(rows, ens)
     if matches:
         return Result(EXPLAINED, "\n".join(lines) + "\n\nThe thesis' three exponents (within 2 standard errors + "
