@@ -42,6 +42,10 @@ def test_table_widths_and_ratios():
     assert r["W - d"] == pytest.approx([1.0, 1.0], rel=1e-12)
     assert L.reproduces(r["W - d"]) and not L.reproduces(r["W/2"])
     assert not L.reproduces([1.0, math.nan])
+    # one constant factor: mean 0.8, largest deviation 0.84 / 0.8 - 1 = 5 %
+    c, dev = L.common_factor([0.76, 0.8, 0.84])
+    assert c == pytest.approx(0.8) and dev == pytest.approx(0.05)
+    assert math.isnan(L.common_factor([1.0, math.nan])[0])
 
 
 def _synthetic_rows(alpha_true=0.8):

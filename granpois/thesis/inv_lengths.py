@@ -89,6 +89,15 @@ def reproduces(ratios: list, tol: float = TOL_KN) -> bool:
     return all(math.isfinite(r) and abs(r - 1.0) <= tol for r in ratios)
 
 
+def common_factor(ratios: list) -> tuple[float, float]:
+    """The mean of ratios and the largest relative deviation from it: how well one constant factor maps
+    a lambda onto all rows (nan when a ratio is not finite)."""
+    if not ratios or not all(math.isfinite(r) for r in ratios):
+        return math.nan, math.nan
+    c = float(np.mean(ratios))
+    return c, max(abs(r / c - 1.0) for r in ratios)
+
+
 def bin_mean_lambda(fields_csv: Path) -> float:
     """The channel average (equal-width bins) of the local Enskog mean free path lambda_E(nu(y)) of a
     fields.csv (granpois bin); nan for an unreadable file or no bins with nu > 0."""
@@ -99,6 +108,12 @@ def bin_mean_lambda(fields_csv: Path) -> float:
         return math.nan
     nus = np.array([v for v in nus if math.isfinite(v) and v > 0])
     return float(np.mean(kinetic.mean_free_path_enskog(nus, 2))) if len(nus) else math.nan
+
+
+def diffusion_collisions(W, lam) -> float:
+    """Collisions per disk for heat to diffuse across a channel of width W with mean free path lam: a
+    random walk of steps lam crosses W in ~ (W / lam)^2 steps (an order of magnitude, no prefactor)."""
+    return (W / lam) ** 2
 
 
 def _rows(sweep_dir: Path) -> list[dict]:
@@ -154,16 +169,17 @@ def _closed_form_lines(widths: list, kn_t: list) -> tuple[list, list]:
     return lines + [""], found
 
 
-def _measured_lines(measured: dict, widths: list, kn_t: list) -> tuple[list, list]:
-    """Table lines of the measured lambdas (_table_measured) and their ratios, and those that reproduce."""
+def _measured_lines(measured: dict, widths: list, kn_t: list) -> tuple[list, list, str]:
+    """Table lines of the measured lambdas (_table_measured) and their ratios, those that reproduce, and a
+    sentence on the one closest to the table's W-dependence up to a constant factor ("" without runs)."""
     if not measured:
-        return [f"The measured mean free paths need the sweep {TABLE_SWEEP} (not yet run here).", ""], []
+        return [f"The measured mean free paths need the sweep {TABLE_SWEEP} (not yet run here).", ""], [], ""
     coll, warn = measured.pop("collisions per disk"), measured.pop("bin warnings")
     lines = ["Measured at Table 3.1's three points (sweep ch3_table_kn: " + ", ".join(_pm(c, digits=4) for c in coll)
              + " pair collisions per disk against the thesis' ≥ 5000; bin warnings per point: "
              + ", ".join(_pm(w) for w in warn) + "), λ and the same ratio over W:", "",
              "| λ | row N = 200 | N = 2500 | N = 10000 |", "|---|---|---|---|"]
-    found = []
+    found, shapes = [], {}
     for name, vals in measured.items():
         lines.append(f"| {name} | " + " | ".join(
             f"{_pm(v, e)} d → {k / (v / W):.3f}" if math.isfinite(v) else "—"
@@ -171,7 +187,16 @@ def _measured_lines(measured: dict, widths: list, kn_t: list) -> tuple[list, lis
         for length, ratios in kn_ratios([v for v, _ in vals], widths, kn_t).items():
             if reproduces(ratios):
                 found.append(f"measured {name} over {length}")
-    return lines + [""], found
+        shapes[name] = common_factor(kn_ratios([v for v, _ in vals], widths, kn_t)["W"])
+    best = min((k for k in shapes if math.isfinite(shapes[k][1])), key=lambda k: shapes[k][1], default=None)
+    closest = ""
+    if best:
+        c, dev = shapes[best]
+        closest = f"{c:.3f} × our measured {best}/W fits all three rows to ±{dev:.1%}"
+        lines += ["", f"Closest in its dependence on W: {best}, whose ratios are one factor {c:.3f} to ±{dev:.1%} on "
+                  "all three rows (the table's Kn would be that factor × our " + best + "/W); the others spread by "
+                  + ", ".join(f"±{shapes[k][1]:.0%}" for k in shapes if k != best) + "."]
+    return lines + [""], found, closest
 
 
 def table_3_1(runs: Path) -> Result:
@@ -195,7 +220,7 @@ def table_3_1(runs: Path) -> Result:
         "three rows share.", ""]
     more, found = _closed_form_lines(widths, kn_t)
     lines += more
-    more, found_m = _measured_lines(_table_measured(runs, widths), widths, kn_t)
+    more, found_m, closest = _measured_lines(_table_measured(runs, widths), widths, kn_t)
     lines += more
     found += found_m
     vals = lambda_formulas(TABLE_NU)
@@ -212,14 +237,18 @@ def table_3_1(runs: Path) -> Result:
         + ", ".join(f"{x:.3f}" for x in r_h) + "), the mean free path that leaves out the √2 of the relative "
         f"speed. The third row is then still {r_h[2]:.2f} times too large: λ = {implied[2]:.1f} d = "
         f"{implied[2] / half:.2f} × 1/(2 n d). 1/(2 n d) over a length of 1000 d would give {half / 1000:.4f} "
-        "(1000 d is neither this channel's W nor its L; it is the L/d of Fig. 3.13's channels).")
+        "(1000 d is neither this channel's W nor its L; it is the L/d of Fig. 3.13's channels). Heat needs ~ (W/λ)² = "
+        + ", ".join(f"{diffusion_collisions(W, enskog):.0f}" for W in widths) + " collisions per disk to diffuse "
+        "across the three channels, so a measured λ of the widest depends on how long it ran.")
     if found:
         return Result(EXPLAINED, "\n".join(lines) + "\n\nReproduced on all three rows by: " + "; ".join(found) + ".")
     return Result(OPEN, "\n".join(lines) + (
         f"\n\nNo λ (closed form at the mean density, or measured) with W, W - d or W/2 reproduces all three rows "
         f"within {TOL_KN:.0%}. Open: the N = 10000 row's Kn = 0.039 is {r_h[2]:.2f} × (1/(2 n d))/W and "
         f"{r_e[2]:.2f} × our Enskog Kn, while the other two rows are √2 × ours; is the thesis' third row computed "
-        "with another width (1000 d?) or another λ?"))
+        "with another width (1000 d?) or another λ?" + (f" Of the measured paths, {closest}, but no definition we "
+        "know carries that factor, and the widest channel's path length depends on how steady it is (above)."
+        if closest else "")))
 
 
 # --- y_max / lambda_0 (Figs. 3.13, 3.6) -------------------------------------------------------------
@@ -309,9 +338,13 @@ def fig_3_13(runs: Path) -> Result:
     lines += ["", "χ² counts each point's y_max error (block jackknife) and λ_0's; a definition makes all three "
               f"agree when every ratio is within {SIGMAS:g} standard errors of the thesis'."]
     nu0 = [_num(r, "nu_0") / _num(r, "nu") for r in rows]
+    width = _base(runs / "ch3_bimodality_nu").get("W_d", math.nan)
+    steps = [diffusion_collisions(width, _num(r, "lambda_enskog_mean")) for r in rows]
     lines += ["", "Our centre-line density is " + ", ".join(f"{v:.2f}" for v in nu0) + " × the mean: at ν = "
               f"{nus[-1]:g} a dense plug (ν_0 = {_num(rows[-1], 'nu_0'):.4f}) shrinks the centre-line λ_0, which "
-              "is what takes our ratio far above the thesis'."]
+              "is what takes our ratio far above the thesis'. Heat needs ~ (W/λ)² = "
+              + ", ".join(f"{v:.0f}" for v in steps) + " collisions per disk to diffuse across these channels "
+              f"(ours ran {_coll(runs / 'ch3_bimodality_nu')}), so the densest of our points may not be steady."]
     if agree:
         return Result(EXPLAINED, "\n".join(lines) + "\n\nAll three agree with: " + "; ".join(agree) + ".")
     grow = (ys[-1][0] / t[-1] * nus[-1]) / (ys[0][0] / t[0] * nus[0])
@@ -326,15 +359,20 @@ def fig_3_13(runs: Path) -> Result:
                   "and is our ν = 0.005 plug a transient of our short runs?")
 
 
+def _base(sweep_dir: Path) -> dict:
+    """The base point of an expanded sweep (sweep.toml's [base]); {} when unreadable."""
+    try:
+        return read_sweep_dir(sweep_dir)[0].get("base", {})
+    except RunDirError:
+        return {}
+
+
 def _coll(sweep_dir: Path) -> str:
     """How long the sweep's points ran, from its sweep.toml (collisions per disk or t_end)."""
-    try:
-        base = read_sweep_dir(sweep_dir)[0].get("base", {})
-    except RunDirError:
-        return "run length unknown"
+    base = _base(sweep_dir)
     if base.get("collisions_per_particle"):
         return f"{base['collisions_per_particle']:g} pair collisions per disk"
-    return f"t_end = {base.get('t_end', float('nan')):g}"
+    return f"t_end = {base['t_end']:g}" if "t_end" in base else "run length unknown"
 
 
 def shape(values: list, errs: list, sigmas: float = SIGMAS) -> str:
@@ -609,11 +647,11 @@ def _gradient_lines(rows: list[dict], ens: list) -> list[str]:
 
 
 INVESTIGATIONS = [
-    Investigation("table-3-1-kn", "Table 3.1's Knudsen numbers: which mean free path?", ("Table 3.1", "3.2-kn"),
-                  table_3_1),
-    Investigation("fig-3-13-lambda0", "Fig. 3.13: which λ_0 gives y_max/λ_0 = 2.4, 3.3, 4.8?", ("3.13",), fig_3_13),
-    Investigation("fig-3-6-shape", "Fig. 3.6: the place of the temperature peak and λ_0 against e_n", ("3.6a", "3.6b"),
-                  fig_3_6),
+    Investigation("table-3-1-kn", "Table 3.1's Knudsen numbers: which mean free path?", ("Table 3.1",), table_3_1),
+    Investigation("fig-3-13-lambda0", "Fig. 3.13: which λ_0 gives y_max/λ_0 = 2.4, 3.3, 4.8?",
+                  ("3.13-peak-nu", "3.13-ymax-nu"), fig_3_13),
+    Investigation("fig-3-6-shape", "Fig. 3.6: the place of the temperature peak and λ_0 against e_n",
+                  ("Fig. 3.6a top right inset", "Fig. 3.6b"), fig_3_6),
     Investigation("fig-4-5-normalisation", "Figs. 4.5-4.6: which normalisation gives U_w ~ Kn^α with α = 0.87, "
-                  "0.83, 0.73?", ("4.5-alpha-0.99", "4.5-alpha-0.95", "4.5-alpha-0.9", "4.6"), fig_4_5),
+                  "0.83, 0.73?", ("4.5-alpha-0.99", "4.5-alpha-0.95", "4.5-alpha-0.9", "4.6-gradient-kn"), fig_4_5),
 ]
