@@ -315,7 +315,9 @@ def fig_3_13(runs: Path) -> Result:
     nus = [_num(r, "nu") for r in rows]
     t = [FIG_3_13[v] for v in nus]
     ys = [y_max(r) for r in rows]
-    lines = ["Sweep ch3_bimodality_nu: e_n = 0.9, β_w = 0, W/d = 1570, L/d = 1000, ν = "
+    base = _base(runs / "ch3_bimodality_nu")
+    lines = [f"Sweep ch3_bimodality_nu: e_n = {base.get('e_n')}, β_w = {base.get('beta_w')}, W/d = {base.get('W_d')}, "
+             f"L/d = {base.get('W_d', math.nan) * base.get('L_W', math.nan):.0f}, ν = "
              + ", ".join(f"{v:g}" for v in nus) + f" ({_coll(runs / 'ch3_bimodality_nu')}). The peak's distance from the centre line "
              "(mean of both walls) is y_max = " + ", ".join(f"{_pm(v, e)}" for v, e in ys) + " d; the thesis' "
              "ratios imply λ_0 = y_max/ratio = " + ", ".join(f"{v / k:.0f}" for (v, _), k in zip(ys, t))
@@ -553,7 +555,9 @@ def fig_4_5(runs: Path) -> Result:
     rows = normalised_rows(rows, {**NORMALISATIONS, **GRADIENTS})
     ens = sorted({_num(r, "e_n") for r in rows}, reverse=True)
     kn = sorted(_num(r, "Kn_enskog_mean") for r in rows)
-    lines = [f"Sweep ch4_slip_kn_en: ν = 0.01, L/d = 500, β_w = -0.1, W/d = {min(_num(r, 'W_d') for r in rows):g}"
+    base = _base(runs / "ch4_slip_kn_en")
+    lines = [f"Sweep ch4_slip_kn_en: ν = {base.get('nu')}, L/d = {rows[0]['W_d'] * rows[0]['L_W']:.0f}, β_w = "
+             f"{base.get('beta_w')}, W/d = {min(_num(r, 'W_d') for r in rows):g}"
              f"-{max(_num(r, 'W_d') for r in rows):g} (Kn_enskog_mean {kn[0]:.3f}-{kn[-1]:.3f}; the thesis fits "
              f"Kn {KN_RANGE[0]:g}-{KN_RANGE[1]:g}). The thesis' text fits the inset of Fig. 4.5, \"log10(U_w) versus "
              "log10(Kn)\", i.e. U_w itself; its abstract normalises only the gradient, d(U_w/U_0)/dy. Fits: granpois "
@@ -561,7 +565,7 @@ def fig_4_5(runs: Path) -> Result:
              "of Kn by a constant (W/2 for W, 1/(2 n d) for the Boltzmann λ) leaves α unchanged.", "",
              "| U_w normalised as | Kn | " + " | ".join(f"α (e_n = {e:g}; thesis {FIG_4_5[e]:g})" for e in ens)
              + " | largest distance (σ) |", "|---|---|" + "---|" * len(ens) + "---|"]
-    matches = []
+    matches, worst_of = [], {}
     for label in NORMALISATIONS:
         for x in KN_KEYS:
             fits = exponents(rows, label, x)
@@ -574,11 +578,17 @@ def fig_4_5(runs: Path) -> Result:
                 cells.append(f"{_pm(f['alpha'], f['alpha_err'])} (χ²/dof {f['chi2_dof']:.2g}, {f['n']} pts)")
                 dist.append(max(abs(f["alpha"] - FIG_4_5[e]) - TOL_ALPHA, 0.0) / f["alpha_err"])
             worst = max(dist) if dist else math.nan
+            worst_of[(label, x)] = (worst, [fits[e]["alpha"] for e in ens if e in fits])
             lines.append(f"| {label} | {x} | " + " | ".join(cells) + f" | {worst:.1f} |")
             if dist and len(dist) == len(ens) and worst <= SIGMAS:
                 matches.append(f"{label} against {x}")
+    raw = [a for a in worst_of.get(("U_w (units √(g d))", "Kn_enskog_mean"), (0, []))[1] if math.isfinite(a)]
+    best = min((k for k in worst_of if math.isfinite(worst_of[k][0])), key=lambda k: worst_of[k][0])
     lines += ["", f"(Distance: |α - α_thesis| less {TOL_ALPHA:g} for the printed digits, in standard errors; worst of "
-              "the e_n.)", "", "Local exponents over three neighbouring widths (Kn_enskog_mean at their geometric "
+              "the e_n.)" + (" Raw U_w falls as Kn grows (α < 0): at fixed ν a wider channel flows faster, so a U_w "
+                             "that grows with Kn, as the thesis', is a normalised one." if raw and max(raw) < 0 else "")
+              + f" Closest: {best[0]} against {best[1]}, α = " + ", ".join(f"{a:.2f}" for a in worst_of[best][1])
+              + f" for e_n = " + ", ".join(f"{e:g}" for e in ens) + f" ({worst_of[best][0]:.1f} σ off at worst).", "", "Local exponents over three neighbouring widths (Kn_enskog_mean at their geometric "
               "mean), and the Kn where a quadratic in log-log reaches the thesis' slope:", "",
               "| U_w normalised as | e_n | local α at Kn | Kn where the slope is the thesis' α |", "|---|---|---|---|"]
     need = []
@@ -608,8 +618,9 @@ def fig_4_5(runs: Path) -> Result:
     return Result(OPEN, "\n".join(lines) + "\n\nNo normalisation of U_w with any of our Kn gives all three of the "
                   "thesis' exponents over our Kn range. Open: whether the thesis' α is the slope at Kn below our "
                   f"{kn[0]:.3f} (the quadratic extrapolations above: Kn ≈ "
-                  + (", ".join(f"{k:.2g}" for k in need) if need else "none") + "), which the final campaign decides "
-                  f"only with widths up to W/d ≈ {w_thesis:.0f}.")
+                  + (", ".join(f"{k:.2g}" for k in need) if need else "none") + "); widths beyond our "
+                  f"{max(_num(r, 'W_d') for r in rows):g} d test that reading, and the thesis' own fit range needs "
+                  f"W/d ≈ {w_thesis:.0f}.")
 
 
 def weighted_mean(vals: list, errs: list) -> tuple[float, float]:
@@ -628,21 +639,23 @@ def _gradient_lines(rows: list[dict], ens: list) -> list[str]:
            "gradient at the wall bin along the inward normal, against Kn_enskog_mean:", "",
            "| gradient | " + " | ".join(f"ᾱ (e_n = {e:g}), Kn > 0.1" for e in ens) + " | pooled over e_n | Kn < 0.07 |",
            "|---|" + "---|" * len(ens) + "---|---|"]
+    pooled_of = {}
     for label in GRADIENTS:
         hi = exponents(rows, label, "Kn_enskog_mean", (0.1, math.inf))
         lo = exponents(rows, label, "Kn_enskog_mean", (0.0, 0.07))
         fits = [hi[e] for e in ens if e in hi and math.isfinite(hi[e]["alpha"])]
         cells = [_pm(hi[e]["alpha"], hi[e]["alpha_err"]) + f" ({hi[e]['n']} pts)" if e in hi and
                  math.isfinite(hi[e]["alpha"]) else "—" for e in ens]
-        pooled = weighted_mean([f["alpha"] for f in fits], [f["alpha_err"] for f in fits])
+        pooled = pooled_of[label] = weighted_mean([f["alpha"] for f in fits], [f["alpha_err"] for f in fits])
         n_lo = max((f["n"] for f in lo.values()), default=0)
         out.append(f"| {label} | " + " | ".join(cells) + f" | {_pm(*pooled)} | {n_lo} point(s) per e_n" +
                    (": no fit" if n_lo < 2 else ": " + ", ".join(_pm(f["alpha"], f["alpha_err"]) for f in lo.values()))
                    + " |")
     out += ["", "At fixed ν, Kn ∝ 1/W, so measuring the gradient in units of U_0/W instead of U_0/d lowers ᾱ by "
-            "exactly 1: the sign of ᾱ above Kn = 0.1 turns on the thesis' unit of y, which it does not state. Per d "
-            "(as our summary gives it) ᾱ > 0, against the thesis; per W or raw, ᾱ is within about one standard error "
-            "of 0 and below it. Below Kn = 0.07 our widths give at most one point per e_n."]
+            "exactly 1: the sign of ᾱ above Kn = 0.1 turns on the thesis' unit of y, which it does not state. Pooled, "
+            "ᾱ is " + "; ".join(f"{v:+.2f} ± {e:.2f} ({v / e:+.1f} σ) for {k}" for k, (v, e) in pooled_of.items()
+                               if math.isfinite(v)) + " (thesis: < 0). Below Kn = 0.07 our widths give at most "
+            f"{max((f['n'] for f in lo.values()), default=0)} point(s) per e_n."]
     return out
 
 
