@@ -71,6 +71,7 @@ TABLE_3_1 = ({"N": 200, "W_over_L": 0.0608, "Kn": 1.204, "bins": None},
 TABLE_NU, TABLE_L = 0.01, 500.0
 TABLE_SWEEP = "ch3_table_kn"
 MEASURED = ("lambda_enskog_centre", "lambda_path", "lambda_path_with_walls", "lambda_peculiar")
+CENTRE_FORMS = ("boltzmann_centre", "half_centre")  # closed forms at the measured centre-line density (LAMBDA0)
 
 
 def table_width(N: int, nu: float = TABLE_NU, L: float = TABLE_L) -> float:
@@ -136,12 +137,14 @@ def _pm(v, e=None, digits: int = 3) -> str:
 
 def _table_measured(runs: Path, widths: list) -> dict:
     """name -> per-row (lambda, err) measured at Table 3.1's points (sweep ch3_table_kn, matched by
-    W_d within 1 %), plus the bin-averaged local Enskog lambda; {} when the sweep has no results."""
+    W_d within 1 %), the closed forms at the measured centre-line density, the bin-averaged local Enskog
+    lambda, and each point's run length and bin warnings; {} when the sweep has no results."""
     sweep = runs / TABLE_SWEEP
     rows = _rows(sweep)
     if not rows:
         return {}
-    out = {k: [] for k in (*MEASURED, "bin-averaged local λ_E", "collisions per disk", "bin warnings")}
+    out = {k: [] for k in (*MEASURED, *(LAMBDA0[c] for c in CENTRE_FORMS), "bin-averaged local λ_E",
+                           "collisions per disk", "bin warnings")}
     for W in widths:
         match = [r for r in rows if math.isclose(_num(r, "W_d"), W, rel_tol=0.01)]
         r = match[0] if match else {}
@@ -149,6 +152,8 @@ def _table_measured(runs: Path, widths: list) -> dict:
         out["bin warnings"].append(_num(r, "bin_warnings"))
         for k in MEASURED:
             out[k].append((_num(r, k), _num(r, k + "_err")))
+        for k in CENTRE_FORMS:
+            out[LAMBDA0[k]].append(lambda0(r, k) if r else (math.nan, math.nan))
         out["bin-averaged local λ_E"].append(
             (bin_mean_lambda(sweep / r["name"] / "fields.csv") if r else math.nan, math.nan))
     return out
@@ -342,23 +347,27 @@ def fig_3_13(runs: Path) -> Result:
     nu0 = [_num(r, "nu_0") / _num(r, "nu") for r in rows]
     width = _base(runs / "ch3_bimodality_nu").get("W_d", math.nan)
     steps = [diffusion_collisions(width, _num(r, "lambda_enskog_mean")) for r in rows]
+    short = _base(runs / "ch3_bimodality_nu").get("collisions_per_particle", 0.0) < steps[-1]
     lines += ["", "Our centre-line density is " + ", ".join(f"{v:.2f}" for v in nu0) + " × the mean: at ν = "
-              f"{nus[-1]:g} a dense plug (ν_0 = {_num(rows[-1], 'nu_0'):.4f}) shrinks the centre-line λ_0, which "
-              "is what takes our ratio far above the thesis'. Heat needs ~ (W/λ)² = "
+              f"{nus[-1]:g} the denser centre (ν_0 = {_num(rows[-1], 'nu_0'):.4f}) shrinks the centre-line λ_0 and so "
+              "raises our ratio against the mean-density one. Heat needs ~ (W/λ)² = "
               + ", ".join(f"{v:.0f}" for v in steps) + " collisions per disk to diffuse across these channels "
-              f"(ours ran {_coll(runs / 'ch3_bimodality_nu')}), so the densest of our points may not be steady."]
+              f"(ours ran {_coll(runs / 'ch3_bimodality_nu')})"
+              + (", so the densest of our points may not be steady." if short else ".")]
     if agree:
         return Result(EXPLAINED, "\n".join(lines) + "\n\nAll three agree with: " + "; ".join(agree) + ".")
     grow = (ys[-1][0] / t[-1] * nus[-1]) / (ys[0][0] / t[0] * nus[0])
     best = min(fits, key=lambda k: fits[k]["chi2_c"])
     b = fits[best]
+    y_shape = shape([v for v, _ in ys], [e for _, e in ys])
     return Result(OPEN, "\n".join(lines) + "\n\nNo single λ_0 (closed form at the centre or the mean density, or "
                   "measured) gives all three of the thesis' ratios within the errors. Open: at our y_max the thesis' "
                   f"ratios need a λ_0 whose product with ν grows {grow:.1f}-fold from ν = {nus[0]:g} to {nus[-1]:g}, "
-                  "while the thesis says y_max itself grows with ν (ours does not, beyond its errors). Closest in its "
-                  f"ν-dependence: {best} (χ²/dof = {b['chi2_c']:.2f} with a common factor), but the thesis' ratios "
-                  f"need it divided by c = {_pm(b['c'], b['c_err'])}. Which λ_0 and which y_max did the thesis use, "
-                  "and is our ν = 0.005 plug a transient of our short runs?")
+                  f"while the thesis says y_max itself grows with ν (ours: {y_shape}, at {SIGMAS:g} standard errors). "
+                  f"Closest in its ν-dependence: {best} (χ²/dof = {b['chi2_c']:.2f} with a common factor), but the "
+                  f"thesis' ratios need it divided by c = {_pm(b['c'], b['c_err'])}. Which λ_0 and which y_max did the "
+                  "thesis use" + (f", and is our ν = {nus[-1]:g} plug a transient of runs shorter than its heat-diffusion "
+                                  "time?" if short else "?"))
 
 
 def _base(sweep_dir: Path) -> dict:
@@ -442,9 +451,12 @@ def fig_3_6(runs: Path) -> Result:
                if sq.startswith(("maximum", "falling"))]
     partly = [k for k, (sl, _) in shapes.items() if sl.startswith("maximum")]
     warned = sum(1 for r in rows if _num(r, "bin_warnings") > 0)
-    tail = (f"Our e_n stops at {ens[-1]:g}: the thesis' fast rise below e_n ≈ 0.3 is outside it, and our first step "
-            f"({ens[0]:g} to {ens[1]:g}) is coarser than the thesis' steps of 0.05, so a minimum between them is not "
-            f"excluded. {warned} of our {len(rows)} points' bin warns that its errors may be underestimates.")
+    coarse = [f"{a:g} to {b:g}" for a, b in zip(ens, ens[1:]) if a - b > 0.05 + 1e-9]
+    tail = (f"Our e_n stops at {ens[-1]:g}" + (": the thesis' fast rise below e_n ≈ 0.3 is outside it" if ens[-1] > 0.3
+                                               else "") + ". "
+            + (f"Our steps of e_n ({', '.join(coarse)}) are coarser than the thesis' 0.05, so a minimum within them is "
+               "not excluded. " if coarse else "")
+            + f"{warned} of our {len(rows)} points' bin warns that its errors may be underestimates.")
     if thesis_like:
         return Result(EXPLAINED, "\n".join(lines) + "\n\nThe thesis' shapes (a minimum of the place, a maximum of "
                       "λ_0) follow with λ_0 = " + "; ".join(thesis_like) + ". " + tail)
@@ -454,9 +466,9 @@ def fig_3_6(runs: Path) -> Result:
         "minimum of y_max/λ_0. ") + ("A falling place, the thesis' \"initially decreases\", appears only with "
         + "; ".join(falling) + ": its minimum would lie below our smallest e_n. " if falling else "") + f"One run's errors on our y_max/λ_0 are {min(e for _, e in q0):.2g}-"
         f"{max(e for _, e in q0):.2g}: a dip between neighbouring e_n larger than {hidden:.2g}-{max(resolved):.2g} "
-        f"would show at {SIGMAS:g} standard errors, and none does. Unless the thesis' \"slight\" decrease is smaller than that (its "
-        "figure shows no error bars), it is not a single run's scatter at our run lengths; whether it is at the "
-        "thesis' cannot be told from its text. "
+        f"would show at {SIGMAS:g} standard errors; our data show {sum(d > r for d, r in zip(dips, resolved))}. Unless the thesis' \"slight\" decrease is smaller than that (its "
+        "figure shows no error bars), it is more than a single run's scatter at our run lengths; whether it is at "
+        "the thesis' cannot be told from its text. "
         + tail)
 
 
