@@ -558,24 +558,10 @@ def kn_for_slope(rows: list[dict], y: str, x: str, target: float) -> float:
     return k if KN_EXTRAPOLATE[0] <= k <= KN_EXTRAPOLATE[1] else math.nan
 
 
-def fig_4_5(runs: Path) -> Result:
-    """Which normalisation of U_w and which Kn give the thesis' alpha = 0.87, 0.83, 0.73 (ch4_slip_kn_en),
-    how alpha depends on the Kn range, and the sign of the slip gradient's exponent (Fig. 4.6)."""
-    rows = [r for r in _rows(runs / "ch4_slip_kn_en") if _num(r, "e_n") in FIG_4_5]
-    if len({_num(r, "e_n") for r in rows}) < 1 or len(rows) < 3:
-        return Result(NOT_RUN, "Needs the sweep ch4_slip_kn_en (ν = 0.01, e_n = 0.99, 0.95, 0.9, W varied).")
-    rows = normalised_rows(rows, {**NORMALISATIONS, **GRADIENTS})
-    ens = sorted({_num(r, "e_n") for r in rows}, reverse=True)
-    kn = sorted(_num(r, "Kn_enskog_mean") for r in rows)
-    base = _base(runs / "ch4_slip_kn_en")
-    lines = [f"Sweep ch4_slip_kn_en: ν = {base.get('nu')}, L/d = {rows[0]['W_d'] * rows[0]['L_W']:.0f}, β_w = "
-             f"{base.get('beta_w')}, W/d = {min(_num(r, 'W_d') for r in rows):g}"
-             f"-{max(_num(r, 'W_d') for r in rows):g} (Kn_enskog_mean {kn[0]:.3f}-{kn[-1]:.3f}; the thesis fits "
-             f"Kn {KN_RANGE[0]:g}-{KN_RANGE[1]:g}). The thesis' text fits the inset of Fig. 4.5, \"log10(U_w) versus "
-             "log10(Kn)\", i.e. U_w itself; its abstract normalises only the gradient, d(U_w/U_0)/dy. Fits: granpois "
-             "fit's estimator (weighted least squares in log-log) over our points within its Kn range. A rescaling "
-             "of Kn by a constant (W/2 for W, 1/(2 n d) for the Boltzmann λ) leaves α unchanged.", "",
-             "| U_w normalised as | Kn | " + " | ".join(f"α (e_n = {e:g}; thesis {FIG_4_5[e]:g})" for e in ens)
+def _exponent_lines(rows: list[dict], ens: list) -> tuple[list, list]:
+    """The table of alpha per normalisation and Kn definition (with the distance from the thesis' alpha),
+    a sentence on the closest, and the combinations that give all three of the thesis' exponents."""
+    lines = ["| U_w normalised as | Kn | " + " | ".join(f"α (e_n = {e:g}; thesis {FIG_4_5[e]:g})" for e in ens)
              + " | largest distance (σ) |", "|---|---|" + "---|" * len(ens) + "---|"]
     matches, worst_of = [], {}
     for label in NORMALISATIONS:
@@ -595,14 +581,22 @@ def fig_4_5(runs: Path) -> Result:
             if dist and len(dist) == len(ens) and worst <= SIGMAS:
                 matches.append(f"{label} against {x}")
     raw = [a for a in worst_of.get(("U_w (units √(g d))", "Kn_enskog_mean"), (0, []))[1] if math.isfinite(a)]
-    best = min((k for k in worst_of if math.isfinite(worst_of[k][0])), key=lambda k: worst_of[k][0])
+    best = min((k for k in worst_of if math.isfinite(worst_of[k][0])), key=lambda k: worst_of[k][0], default=None)
     lines += ["", f"(Distance: |α - α_thesis| less {TOL_ALPHA:g} for the printed digits, in standard errors; worst of "
               "the e_n.)" + (" Raw U_w falls as Kn grows (α < 0): at fixed ν a wider channel flows faster, so a U_w "
                              "that grows with Kn, as the thesis', is a normalised one." if raw and max(raw) < 0 else "")
-              + f" Closest: {best[0]} against {best[1]}, α = " + ", ".join(f"{a:.2f}" for a in worst_of[best][1])
-              + f" for e_n = " + ", ".join(f"{e:g}" for e in ens) + f" ({worst_of[best][0]:.1f} σ off at worst).", "", "Local exponents over three neighbouring widths (Kn_enskog_mean at their geometric "
-              "mean), and the Kn where a quadratic in log-log reaches the thesis' slope:", "",
-              "| U_w normalised as | e_n | local α at Kn | Kn where the slope is the thesis' α |", "|---|---|---|---|"]
+              + (f" Closest: {best[0]} against {best[1]}, α = " + ", ".join(f"{a:.2f}" for a in worst_of[best][1])
+                 + " for e_n = " + ", ".join(f"{e:g}" for e in ens) + f" ({worst_of[best][0]:.1f} σ off at worst)."
+                 if best else "")]
+    return lines, matches
+
+
+def _local_lines(rows: list[dict], ens: list) -> tuple[list, list]:
+    """The table of local exponents over neighbouring widths and the Kn where the slope would be the
+    thesis' alpha, for raw U_w and U_w/U_0; and those Kn."""
+    lines = ["Local exponents over three neighbouring widths (Kn_enskog_mean at their geometric mean), and the Kn "
+             "where a quadratic in log-log reaches the thesis' slope:", "",
+             "| U_w normalised as | e_n | local α at Kn | Kn where the slope is the thesis' α |", "|---|---|---|---|"]
     need = []
     for label in ("U_w (units √(g d))", "U_w/U_0"):
         for e in ens:
@@ -614,15 +608,43 @@ def fig_4_5(runs: Path) -> Result:
                          + f" | {reach} |")
             if math.isfinite(k):
                 need.append(k)
-    lam = float(kinetic.mean_free_path_enskog(0.01, 2))
+    return lines, need
+
+
+def fig_4_5(runs: Path) -> Result:
+    """Which normalisation of U_w and which Kn give the thesis' alpha = 0.87, 0.83, 0.73 (ch4_slip_kn_en),
+    how alpha depends on the Kn range, and the sign of the slip gradient's exponent (Fig. 4.6)."""
+    rows = [r for r in _rows(runs / "ch4_slip_kn_en") if _num(r, "e_n") in FIG_4_5]
+    if len(rows) < 3:
+        return Result(NOT_RUN, "Needs the sweep ch4_slip_kn_en (ν = 0.01, e_n = 0.99, 0.95, 0.9, W varied).")
+    rows = normalised_rows(rows, {**NORMALISATIONS, **GRADIENTS})
+    ens = sorted({_num(r, "e_n") for r in rows}, reverse=True)
+    kn = sorted(_num(r, "Kn_enskog_mean") for r in rows)
+    base = _base(runs / "ch4_slip_kn_en")
+    nu, L = base.get("nu", math.nan), rows[0]["W_d"] * rows[0]["L_W"]
+    w_max = max(_num(r, "W_d") for r in rows)
+    lines = [f"Sweep ch4_slip_kn_en: ν = {nu}, L/d = {L:.0f}, β_w = {base.get('beta_w')}, W/d = "
+             f"{min(_num(r, 'W_d') for r in rows):g}-{w_max:g} (Kn_enskog_mean {kn[0]:.3f}-{kn[-1]:.3f}; the thesis "
+             f"fits Kn {KN_RANGE[0]:g}-{KN_RANGE[1]:g}). The thesis' text fits the inset of Fig. 4.5, \"log10(U_w) "
+             "versus log10(Kn)\", i.e. U_w itself; its abstract normalises only the gradient, d(U_w/U_0)/dy. Fits: "
+             "granpois fit's estimator (weighted least squares in log-log) over our points within its Kn range. A "
+             "rescaling of Kn by a constant (W/2 for W, 1/(2 n d) for the Boltzmann λ) leaves α unchanged.", ""]
+    more, matches = _exponent_lines(rows, ens)
+    lines += more + [""]
+    more, need = _local_lines(rows, ens)
+    lines += more
+    lam = float(kinetic.mean_free_path_enskog(nu, 2))
+
+    def disks(W):  # N of a channel of width W
+        return 4.0 * nu * L * W / math.pi
+
     w_thesis = lam / KN_RANGE[0]
-    n_thesis = 4 * 0.01 * 500.0 * w_thesis / math.pi
     lines += ["", f"The thesis' range down to Kn = {KN_RANGE[0]:g} needs W/d = λ_E/Kn = {w_thesis:.0f} (N ≈ "
-              f"{n_thesis:.0f} disks at L/d = 500); our widest channel reaches Kn = {kn[0]:.3f}."]
+              f"{disks(w_thesis):.0f} disks at L/d = {L:.0f}); our widest channel reaches Kn = {kn[0]:.3f}."]
     if need:
         lines[-1] += (f" To see whether the local slope reaches the thesis' α where the extrapolation puts it (Kn ≈ "
                       f"{min(need):.2g}-{max(need):.2g}), widths up to W/d ≈ {lam / min(need):.0f} (N ≈ "
-                      f"{4 * 0.01 * 500.0 * lam / min(need) / math.pi:.0f}) would do.")
+                      f"{disks(lam / min(need)):.0f}) would do.")
     lines += _gradient_lines(rows, ens)
     if matches:
         return Result(EXPLAINED, "\n".join(lines) + "\n\nThe thesis' three exponents (within 2 standard errors + "
@@ -630,9 +652,8 @@ def fig_4_5(runs: Path) -> Result:
     return Result(OPEN, "\n".join(lines) + "\n\nNo normalisation of U_w with any of our Kn gives all three of the "
                   "thesis' exponents over our Kn range. Open: whether the thesis' α is the slope at Kn below our "
                   f"{kn[0]:.3f} (the quadratic extrapolations above: Kn ≈ "
-                  + (", ".join(f"{k:.2g}" for k in need) if need else "none") + "); widths beyond our "
-                  f"{max(_num(r, 'W_d') for r in rows):g} d test that reading, and the thesis' own fit range needs "
-                  f"W/d ≈ {w_thesis:.0f}.")
+                  + (", ".join(f"{k:.2g}" for k in need) if need else "none") + f"); widths beyond our {w_max:g} d "
+                  f"test that reading, and the thesis' own fit range needs W/d ≈ {w_thesis:.0f}.")
 
 
 def weighted_mean(vals: list, errs: list) -> tuple[float, float]:
