@@ -310,24 +310,11 @@ def scale_fit(ours: list, errs: list, thesis: list) -> dict:
 FIG_3_13 = {0.001: 2.4, 0.002: 3.3, 0.005: 4.8}
 
 
-def fig_3_13(runs: Path) -> Result:
-    """Which lambda_0 makes our y_max / lambda_0 of Fig. 3.13 (ch3_bimodality_nu) the thesis' 2.4, 3.3, 4.8."""
-    rows = sorted((r for r in _rows(runs / "ch3_bimodality_nu") if _num(r, "nu") in FIG_3_13),
-                  key=lambda r: _num(r, "nu"))
-    rows = [r for r in rows if math.isfinite(y_max(r)[0])]
-    if len(rows) < 2:
-        return Result(NOT_RUN, "Needs the sweep ch3_bimodality_nu (ν = 0.001, 0.002, 0.005) with interior peaks.")
+def _lambda0_table(rows: list[dict], ys: list, t: list) -> tuple[list, list, dict]:
+    """Per lambda_0 definition (LAMBDA0): our y_max/lambda_0 against the thesis' ratios t, as table lines;
+    the definitions within SIGMAS of all three, and each one's scale_fit."""
     nus = [_num(r, "nu") for r in rows]
-    t = [FIG_3_13[v] for v in nus]
-    ys = [y_max(r) for r in rows]
-    base = _base(runs / "ch3_bimodality_nu")
-    lines = [f"Sweep ch3_bimodality_nu: e_n = {base.get('e_n')}, β_w = {base.get('beta_w')}, W/d = {base.get('W_d')}, "
-             f"L/d = {base.get('W_d', math.nan) * base.get('L_W', math.nan):.0f}, ν = "
-             + ", ".join(f"{v:g}" for v in nus) + f" ({_coll(runs / 'ch3_bimodality_nu')}). The peak's distance from the centre line "
-             "(mean of both walls) is y_max = " + ", ".join(f"{_pm(v, e)}" for v, e in ys) + " d; the thesis' "
-             "ratios imply λ_0 = y_max/ratio = " + ", ".join(f"{v / k:.0f}" for (v, _), k in zip(ys, t))
-             + " d. Its text says y_max grows with ν.", "",
-             "| λ_0 | λ_0/d at ν = " + ", ".join(f"{v:g}" for v in nus) + " | y_max/λ_0 (thesis "
+    lines = ["| λ_0 | λ_0/d at ν = " + ", ".join(f"{v:g}" for v in nus) + " | y_max/λ_0 (thesis "
              + ", ".join(f"{k:g}" for k in t) + ") | χ² of ours = thesis (dof) | best factor c (ours × c = thesis) "
              "| χ²/dof with c |", "|---|---|---|---|---|---|"]
     agree, fits = [], {}
@@ -342,6 +329,28 @@ def fig_3_13(runs: Path) -> Result:
                      f"{_pm(s['c'], s['c_err'])} | {s['chi2_c']:.2f} |")
         if all(abs(v - k) <= SIGMAS * e for (v, e), k in zip(q, t)):
             agree.append(label)
+    return lines, agree, fits
+
+
+def fig_3_13(runs: Path) -> Result:
+    """Which lambda_0 makes our y_max / lambda_0 of Fig. 3.13 (ch3_bimodality_nu) the thesis' 2.4, 3.3, 4.8."""
+    rows = sorted((r for r in _rows(runs / "ch3_bimodality_nu") if _num(r, "nu") in FIG_3_13),
+                  key=lambda r: _num(r, "nu"))
+    rows = [r for r in rows if math.isfinite(y_max(r)[0])]
+    if len(rows) < 2:
+        return Result(NOT_RUN, "Needs the sweep ch3_bimodality_nu (ν = 0.001, 0.002, 0.005) with interior peaks.")
+    nus = [_num(r, "nu") for r in rows]
+    t = [FIG_3_13[v] for v in nus]
+    ys = [y_max(r) for r in rows]
+    base = _base(runs / "ch3_bimodality_nu")
+    lines = [f"Sweep ch3_bimodality_nu: e_n = {base.get('e_n')}, β_w = {base.get('beta_w')}, W/d = {base.get('W_d')}, "
+             f"L/d = {base.get('W_d', math.nan) * base.get('L_W', math.nan):.0f}, ν = "
+             + ", ".join(f"{v:g}" for v in nus) + f" ({_coll(runs / 'ch3_bimodality_nu')}). The peak's distance "
+             "from the centre line (mean of both walls) is y_max = " + ", ".join(f"{_pm(v, e)}" for v, e in ys)
+             + " d; the thesis' ratios imply λ_0 = y_max/ratio = " + ", ".join(f"{v / k:.0f}" for (v, _), k in zip(ys, t))
+             + " d. Its text says y_max grows with ν.", ""]
+    more, agree, fits = _lambda0_table(rows, ys, t)
+    lines += more
     lines += ["", "χ² counts each point's y_max error (block jackknife) and λ_0's; a definition makes all three "
               f"agree when every ratio is within {SIGMAS:g} standard errors of the thesis'."]
     nu0 = [_num(r, "nu_0") / _num(r, "nu") for r in rows]
@@ -408,6 +417,25 @@ def shape(values: list, errs: list, sigmas: float = SIGMAS) -> str:
     return "non-monotonic"
 
 
+def _shape_table(rows: list[dict], ys: list, ens: list) -> tuple[list, dict]:
+    """Per lambda_0 definition: lambda_0 and y_max/lambda_0 against e_n with their shapes, as table lines,
+    and label -> (shape of lambda_0, shape of y_max/lambda_0)."""
+    lines = ["| λ_0 | λ_0/d | shape of λ_0 | y_max/λ_0 | shape of y_max/λ_0 |", "|---|---|---|---|---|"]
+    shapes = {}
+    for name, label in LAMBDA0.items():
+        lams = [lambda0(r, name) for r in rows]
+        if not all(math.isfinite(v) for v, _ in lams):
+            continue
+        le = [e if math.isfinite(e) else 0.0 for _, e in lams]
+        q = [ratio(y, ey, lam, e) for (y, ey), (lam, _), e in zip(ys, lams, le)]
+        sl = shape([v for v, _ in lams], le)
+        sq = shape([v for v, _ in q], [e for _, e in q])
+        shapes[label] = (sl, sq)
+        lines.append(f"| {label} | " + ", ".join(_pm(v, e) for (v, _), e in zip(lams, le)) + f" | {_named(sl, ens)} | "
+                     + ", ".join(_pm(v, e, 2) for v, e in q) + f" | {_named(sq, ens)} |")
+    return lines, shapes
+
+
 def fig_3_6(runs: Path) -> Result:
     """Our y_max / lambda_0 and lambda_0 against e_n (ch3_bimodality_nu0.01) and their shapes, with errors."""
     rows = sorted(_rows(runs / "ch3_bimodality_nu0.01"), key=lambda r: -_num(r, "e_n"))
@@ -422,21 +450,11 @@ def fig_3_6(runs: Path) -> Result:
              "increases further on\", fast below e_n ≈ 0.3 for ν = 0.01; λ_0 \"increases initially as e_n is "
              "decreased, reaches a maxima and decreases\" (plug, then slug flow). The thesis does not define λ_0 "
              "beyond \"centre-line mean free path\".", "",
-             f"Ours (sweep ch3_bimodality_nu0.01, {_coll(runs / 'ch3_bimodality_nu0.01')}), e_n = " + ", ".join(f"{v:g}" for v in ens)
-             + "; y_max = " + ", ".join(_pm(v, e) for v, e in ys) + " d (mean of both walls).", "",
-             "| λ_0 | λ_0/d | shape of λ_0 | y_max/λ_0 | shape of y_max/λ_0 |", "|---|---|---|---|---|"]
-    shapes = {}
-    for name, label in LAMBDA0.items():
-        lams = [lambda0(r, name) for r in rows]
-        if not all(math.isfinite(v) for v, _ in lams):
-            continue
-        le = [e if math.isfinite(e) else 0.0 for _, e in lams]
-        q = [ratio(y, ey, lam, e) for (y, ey), (lam, _), e in zip(ys, lams, le)]
-        sl = shape([v for v, _ in lams], le)
-        sq = shape([v for v, _ in q], [e for _, e in q])
-        shapes[label] = (sl, sq)
-        lines.append(f"| {label} | " + ", ".join(_pm(v, e) for (v, _), e in zip(lams, le)) + f" | {_named(sl, ens)} | "
-                     + ", ".join(_pm(v, e, 2) for v, e in q) + f" | {_named(sq, ens)} |")
+             f"Ours (sweep ch3_bimodality_nu0.01, {_coll(runs / 'ch3_bimodality_nu0.01')}), e_n = "
+             + ", ".join(f"{v:g}" for v in ens)
+             + "; y_max = " + ", ".join(_pm(v, e) for v, e in ys) + " d (mean of both walls).", ""]
+    more, shapes = _shape_table(rows, ys, ens)
+    lines += more
     sy = shape([v for v, _ in ys], [e for _, e in ys])
     steps = [(ys[i][0] - ys[i - 1][0]) / math.hypot(ys[i][1], ys[i - 1][1]) for i in range(1, len(ys))]
     q0 = [ratio(y, ey, *lambda0(r, "lambda_enskog_centre")) for (y, ey), r in zip(ys, rows)]
@@ -464,11 +482,12 @@ def fig_3_6(runs: Path) -> Result:
         ("A maximum of λ_0, as the thesis has, appears only with: " + "; ".join(partly) + ", and no definition "
          "gives a minimum of y_max/λ_0. ") if partly else "No definition gives the thesis' maximum of λ_0 or "
         "minimum of y_max/λ_0. ") + ("A falling place, the thesis' \"initially decreases\", appears only with "
-        + "; ".join(falling) + ": its minimum would lie below our smallest e_n. " if falling else "") + f"One run's errors on our y_max/λ_0 are {min(e for _, e in q0):.2g}-"
-        f"{max(e for _, e in q0):.2g}: a dip between neighbouring e_n larger than {hidden:.2g}-{max(resolved):.2g} "
-        f"would show at {SIGMAS:g} standard errors; our data show {sum(d > r for d, r in zip(dips, resolved))}. Unless the thesis' \"slight\" decrease is smaller than that (its "
-        "figure shows no error bars), it is more than a single run's scatter at our run lengths; whether it is at "
-        "the thesis' cannot be told from its text. "
+        + "; ".join(falling) + ": its minimum would lie below our smallest e_n. " if falling else "")
+        + f"One run's errors on our y_max/λ_0 are {min(e for _, e in q0):.2g}-{max(e for _, e in q0):.2g}: a dip "
+        f"between neighbouring e_n larger than {hidden:.2g}-{max(resolved):.2g} would show at {SIGMAS:g} standard "
+        f"errors; our data show {sum(d > r for d, r in zip(dips, resolved))}. Unless the thesis' \"slight\" decrease "
+        "is smaller than that (its figure shows no error bars), it is more than a single run's scatter at our run "
+        "lengths; whether it is at the thesis' cannot be told from its text. "
         + tail)
 
 
