@@ -650,6 +650,12 @@ def fig_4_5(runs: Path) -> Result:
              "rescaling of Kn by a constant (W/2 for W, 1/(2 n d) for the Boltzmann λ) leaves α unchanged.", ""]
     more, matches = _exponent_lines(rows, ens)
     lines += more + [""]
+    lo, hi = KN_RANGE[0] / math.sqrt(2.0), KN_RANGE[1] / math.sqrt(2.0)
+    scaled = exponents(rows, "U_w/U_0", "Kn_enskog_mean", (lo, hi))
+    lines += [f"If the thesis' Kn is √2 × ours, as Table 3.1's first two rows are, its range is our Kn_enskog_mean "
+              f"{lo:.4f}-{hi:.3f}; there U_w/U_0 gives α = " + ", ".join(
+                  f"{_pm(scaled[e]['alpha'], scaled[e]['alpha_err'])} ({scaled[e]['n']} pts)" if e in scaled else "—"
+                  for e in ens) + " for e_n = " + ", ".join(f"{e:g}" for e in ens) + ".", ""]
     more, need = _local_lines(rows, ens)
     lines += more
     lam = float(kinetic.mean_free_path_enskog(nu, 2))
