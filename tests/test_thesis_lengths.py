@@ -87,6 +87,9 @@ def test_local_slopes_and_slope_crossing_of_a_curved_law():
     slopes = L.local_slopes(rows, "y", "x")
     assert len(slopes) == 3
     assert all(a1 > a2 for (_, a1, _), (_, a2, _) in zip(slopes, slopes[1:]))  # slope falls as x grows
+    # a straight power law never reaches another slope: nan, not an overflow
+    straight = [{"name": str(i), "x": x, "y": x**0.5, "y_err": 1e-3 * x**0.5} for i, x in enumerate([0.05, 0.1, 0.2, 0.3])]
+    assert math.isnan(L.kn_for_slope(straight, "y", "x", 0.9))
 
 
 def test_shape_of_a_sequence():
@@ -136,3 +139,66 @@ def test_bin_mean_lambda_averages_the_local_enskog_path(tmp_path):
             + L.lambda_formulas(0.02)["2D Enskog, Henderson g(d) (ours)"]) / 2
     assert L.bin_mean_lambda(f) == pytest.approx(float(want), rel=1e-12)
     assert math.isnan(L.bin_mean_lambda(tmp_path / "missing.csv"))
+
+
+def _fake_sweep(root: Path, name: str, base: dict, points: list[dict]):
+    """A sweep directory as granpois sweep + bin leave it: sweep.toml ([base] and the swept keys), index.csv
+    and per point a summary.toml with [centre], [mean_free_path] and [walls.y_low] / [walls.y_high]."""
+    d = root / name
+    d.mkdir(parents=True)
+    keys = list(points[0]["swept"])
+    base_text = "\n".join(f"{k} = {v}" for k, v in base.items())
+    (d / "sweep.toml").write_text(f"keys = {keys!r}\n\n[base]\n{base_text}\n".replace("'", '"'))
+    lines = ["index,name," + ",".join(keys) + ",config_hash"]
+    for i, p in enumerate(points):
+        pname = "_".join(f"{k}={v:g}" for k, v in p["swept"].items())
+        lines.append(f"{i},{pname}," + ",".join(str(v) for v in p["swept"].values()) + ",0")
+        (d / pname).mkdir()
+        text = "[centre]\n" + "".join(f"{k} = {v}\n" for k, v in p["centre"].items())
+        text += "[mean_free_path]\n" + "".join(f"{k} = {v}\n" for k, v in p["mfp"].items())
+        for side in p.get("sides", ("y_low", "y_high")):
+            text += f"[walls.{side}]\n" + "".join(
+                f"{k} = {v!r}\n".replace("'", '"') for k, v in p["wall"].items())
+        (d / pname / "summary.toml").write_text(text)
+    (d / "index.csv").write_text("\n".join(lines) + "\n")
+
+
+def test_fig_3_13_explained_when_a_lambda0_gives_the_thesis_ratios(tmp_path):
+    # y_max / lambda_path = 2.4, 3.3, 4.8 exactly, with 5 % errors; the other lambdas do not give them
+    points = []
+    for nu, want in L.FIG_3_13.items():
+        lam = 0.6 / nu  # no closed form: 1/(2 n_0 d) = 0.39 / nu, the Boltzmann one 0.28 / nu
+        points.append({"swept": {"nu": nu},
+                       "centre": {"nu_0": nu, "nu_0_err": 0.0},
+                       "mfp": {"lambda_path": lam, "lambda_path_err": 0.0, "lambda_enskog_centre": 0.2 / nu,
+                               "lambda_enskog_centre_err": 0.0, "lambda_enskog_mean": 0.2 / nu,
+                               "lambda_path_with_walls": 0.3 / nu, "lambda_peculiar": 0.25 / nu},
+                       "wall": {"peak": "interior", "y_max": want * lam, "y_max_err": 0.05 * want * lam}})
+    _fake_sweep(tmp_path, "ch3_bimodality_nu", {"e_n": 0.9, "beta_w": 0.0, "W_d": 1570.0, "L_W": 0.63694,
+                                                      "collisions_per_particle": 300.0},
+                points)
+    res = L.fig_3_13(tmp_path)
+    assert res.status == L.EXPLAINED
+    assert res.text.endswith("All three agree with: measured path length (lab frame).")
+
+
+def test_fig_4_5_explained_when_u_w_over_u0_follows_the_thesis_exponents(tmp_path):
+    # U_w/U_0 = 0.5 Kn^alpha_thesis exactly (1 % errors) at 6 widths per e_n; raw U_w = U_0 (U_w/U_0) with
+    # U_0 = 100 / Kn is no such power law
+    points = []
+    for e_n, alpha in L.FIG_4_5.items():
+        for W in (100.0, 140.0, 190.0, 270.0, 380.0, 500.0):
+            kn = 27.34 / W
+            ratio, u0 = 0.5 * kn**alpha, 100.0 / kn
+            points.append({"swept": {"e_n": e_n, "W_d": W, "L_W": 500.0 / W}, "sides": ("y_walls",),
+                           "centre": {"U_0": u0, "U_0_err": 0.0, "T_0": 100.0, "T_0_err": 1.0},
+                           "mfp": {k: kn for k in L.KN_KEYS},
+                           "wall": {"U_w_over_U0": ratio, "U_w_over_U0_err": 0.01 * ratio, "U_w": ratio * u0,
+                                    "U_w_err": 0.01 * ratio * u0, "T_w": 100.0, "T_w_err": 1.0,
+                                    "dUx_dn": 1.0, "dUx_dn_err": 0.1, "dUx_dn_over_U0": 1.0 / u0,
+                                    "dUx_dn_over_U0_err": 0.1 / u0}})
+    _fake_sweep(tmp_path, "ch4_slip_kn_en", {"nu": 0.01, "beta_w": -0.1}, points)
+    res = L.fig_4_5(tmp_path)
+    assert res.status == L.EXPLAINED
+    follows = res.text.rsplit("follow from: ", 1)[1]
+    assert "U_w/U_0 against Kn_enskog_mean" in follows and "U_w (units" not in follows

@@ -573,8 +573,9 @@ def kn_for_slope(rows: list[dict], y: str, x: str, target: float) -> float:
     c, b, _ = stats.polyfit(lx, ly, 2, sigma=s)
     if c == 0:
         return math.nan
-    k = float(math.exp((target - b) / (2.0 * c)))
-    return k if KN_EXTRAPOLATE[0] <= k <= KN_EXTRAPOLATE[1] else math.nan
+    log_k = (target - b) / (2.0 * c)
+    ok = math.log(KN_EXTRAPOLATE[0]) <= log_k <= math.log(KN_EXTRAPOLATE[1])
+    return float(math.exp(log_k)) if ok else math.nan
 
 
 def _exponent_lines(rows: list[dict], ens: list) -> tuple[list, list]:
