@@ -8,7 +8,8 @@ from pathlib import Path
 import pytest
 
 from granpois.thesis import inv_lengths as L
-from granpois.thesis.investigations import NOT_RUN, OPEN, registry
+from granpois.thesis.investigations import NOT_RUN, OPEN
+from granpois.thesis.registry import registry
 
 REAL_RUNS = Path("/work/wt-thesis/runs/thesis")
 

@@ -1,6 +1,9 @@
-"""Investigations of the disagreements that turn on length scales and normalisations: which mean free
-path the thesis' Table 3.1 Knudsen numbers use, which lambda_0 its y_max/lambda_0 of Fig. 3.13 and
-Fig. 3.6 divide by, and which normalisation of the slip velocity gives its exponents of Fig. 4.5-4.6.
+"""Investigations of the disagreements with the thesis that turn on length scales and normalisations
+(mean free paths, lambda_0, the slip velocity's units).
+
+Which mean free path the thesis' Table 3.1 Knudsen numbers use, which lambda_0 its y_max/lambda_0 of
+Fig. 3.13 and Fig. 3.6 divide by, and which normalisation of the slip velocity gives its exponents of
+Figs. 4.5-4.6.
 
 Each `run(runs)` reads sweeps under `runs` (configs/thesis/<sweep>.toml, run by `make thesis`) through
 `granpois.sweep.fit.point_rows` and returns a Result; a sweep that is missing or has no results gives
@@ -718,12 +721,13 @@ def _gradient_lines(rows: list[dict], ens: list) -> list[str]:
     return out
 
 
-INVESTIGATIONS = [
-    Investigation("table-3-1-kn", "Table 3.1's Knudsen numbers: which mean free path?", ("Table 3.1",), table_3_1),
-    Investigation("fig-3-13-lambda0", "Fig. 3.13: which λ_0 gives y_max/λ_0 = 2.4, 3.3, 4.8?",
-                  ("3.13-peak-nu", "3.13-ymax-nu"), fig_3_13),
+INVESTIGATIONS = [  # in the thesis' order; granpois.thesis.registry lists them
+    Investigation("table-3-1-kn", "Table 3.1's Knudsen numbers: which mean free path?",
+                  ("Table 3.1", "3.1-density-centre"), table_3_1),
     Investigation("fig-3-6-shape", "Fig. 3.6: the place of the temperature peak and λ_0 against e_n",
                   ("Fig. 3.6a top right inset", "Fig. 3.6b"), fig_3_6),
+    Investigation("fig-3-13-lambda0", "Fig. 3.13: which λ_0 gives y_max/λ_0 = 2.4, 3.3, 4.8?",
+                  ("3.13-peak-nu", "3.13-ymax-nu"), fig_3_13),
     Investigation("fig-4-5-normalisation", "Figs. 4.5-4.6: which normalisation gives U_w ~ Kn^α with α = 0.87, "
                   "0.83, 0.73?", ("4.5-alpha-0.99", "4.5-alpha-0.95", "4.5-alpha-0.9", "4.6-gradient-kn"), fig_4_5),
 ]
