@@ -3,7 +3,7 @@ thesis and our runs, each saying what was tested and what it showed."""
 
 from __future__ import annotations
 
-from . import inv_chapter5, inv_slip, inv_steady
+from . import inv_chapter5, inv_lengths, inv_slip, inv_steady
 from .investigations import Investigation
 
 
@@ -12,6 +12,7 @@ def registry() -> list[Investigation]:
     return [
         Investigation("steady-state", "Steady state: collisions, E(t) drift and energy balance in every window",
                       ("every sweep",), inv_steady.steady_state),
+        *inv_lengths.INVESTIGATIONS,
         Investigation("exponent-halves", "Run length: the slip exponent over the two halves of the window",
                       ("4.5-alpha-0.99", "4.5-alpha-0.95", "4.5-alpha-0.9"),
                       inv_steady.exponent_halves),
