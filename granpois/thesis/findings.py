@@ -182,15 +182,21 @@ def check_vdf_alpha(c, rows, sweep_dir):
     return _pooled_row("alpha", vals, c)
 
 
+def vdf_bin_row(point_dir: Path, component: str, which: str) -> dict:
+    """The vdf_moments.csv row (strings) of a point's wall bin (the smallest y) or centre bin (the bin
+    centre nearest the median y: bins are symmetric about the channel's centre) for one component."""
+    m = [r for r in _read_csv(Path(point_dir) / "vdf_moments.csv") if r["component"] == component]
+    ys = np.array([float(r["y"]) for r in m])
+    return m[int(np.argmin(ys))] if which == "wall" else m[int(np.argmin(np.abs(ys - np.median(ys))))]
+
+
 def check_vdf_kurtosis(c, rows, sweep_dir):
     dirs = _vdf_points(c, rows, sweep_dir, "vdf_moments.csv")
     if not dirs:
         return "", NOT_RUN, "no vdf_moments.csv"
     vals = []
     for d in dirs:
-        m = [r for r in _read_csv(d / "vdf_moments.csv") if r["component"] == c["component"]]
-        ys = np.array([float(r["y"]) for r in m])  # bin centres, symmetric about the channel's centre
-        row = m[int(np.argmin(ys))] if c["bin"] == "wall" else m[int(np.argmin(np.abs(ys - np.median(ys))))]
+        row = vdf_bin_row(d, c["component"], c["bin"])
         vals.append((float(row["kurtosis"]), float(row["kurtosis_err"])))
     return _pooled_row("kurtosis", vals, c)
 

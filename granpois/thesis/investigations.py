@@ -34,4 +34,6 @@ class Investigation:
 
 def registry() -> list[Investigation]:
     """Every investigation, in the thesis' order (their modules are imported here, when asked for)."""
-    return []
+    from . import inv_vdf
+
+    return [*inv_vdf.INVESTIGATIONS]
