@@ -197,6 +197,12 @@ def kurtosis_kn(runs: Path) -> Result:
                   "t ≈ 20 of 3000), and two further seeds, a run of twice the length and L/d = 2000 instead of 500 "
                   "at W/d = 10 gave 7.5-8.1 (2026-12-19, commit 5ac5a76, a shared 2-core Intel Xeon): not a "
                   "statistical accident either."]
+    smooth = [r for r in _rows(runs, SWEEP_EN, {"W_d": 10.0}) if (r["dir"] / "vdf_moments.csv").exists()]
+    if smooth:
+        ks = ", ".join(f"{_f(*_kurtosis(vdf_bin_row(r['dir'], 'x', 'centre')))} (e_n = {r['e_n']:g})" for r in smooth)
+        lines += ["", f"W/d = 10 also stands for Kn ~ O(1) in {SWEEP_EN} (Figs. 3.15-3.19, β_w = −0.9, nearly smooth "
+                  f"walls): there the centre κ_x is {ks}, near 3 as the thesis' Fig. 3.18 has it, so the steep rise "
+                  "with Kn belongs to the dissipative walls (β_w = 0)."]
     ref = [p for p in pts if math.isclose(p["W_d"], THESIS_KN_WIDTH)]
     if not ref:
         return Result(OPEN, "\n".join(lines + ["", f"No point at W/d = {THESIS_KN_WIDTH:g} (the thesis' Kn = 1.16 "
@@ -395,7 +401,8 @@ def default_bins(runs: Path) -> Result:
 
 
 INVESTIGATIONS = [
-    Investigation("vdf-slip-en", "Fig. 3.14: the slip against e_n at Kn ~ O(0.1)", ("3.14-slip-en",), slip_en),
+    Investigation("vdf-slip-en", "Fig. 3.14: the slip against e_n at Kn ~ O(0.1)", ("3.14-slip-en", "3.14-slip-en-U"),
+                  slip_en),
     Investigation("vdf-tail-exponents", "Figs. 3.15-3.19: centre-bin tail exponents at Kn ~ O(0.1)",
                   ("3.15-gauss-elastic", "3.17-alpha-inelastic", "3.19-alpha-0.85"), tail_exponents),
     Investigation("vdf-kurtosis-kn", "Fig. 3.22: the stream-wise kurtosis at Kn ~ O(1)", ("3.22-kurtosis-rough",),
