@@ -140,9 +140,9 @@ def _sweep(root, name, keys, points):
 
 
 def _moments_csv(ys, kurt, err=0.1):
-    lines = ["# vdf moments", "# units", "bin,y,component,samples,kurtosis,kurtosis_err"]
+    lines = ["# vdf moments", "# units", "bin,y,component,samples,skewness,kurtosis,kurtosis_err"]
     for i, (y, k) in enumerate(zip(ys, kurt)):
-        lines += [f"{i + 1},{y},x,5000,{k},{err}", f"{i + 1},{y},y,5000,3.0,{err}"]
+        lines += [f"{i + 1},{y},x,5000,1.5,{k},{err}", f"{i + 1},{y},y,5000,0.0,3.0,{err}"]
     return "\n".join(lines) + "\n"
 
 

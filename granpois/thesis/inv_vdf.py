@@ -127,7 +127,7 @@ def _kurtosis(row) -> tuple:
 # --- 1. Fig. 3.22: the stream-wise kurtosis at Kn ~ O(1) ------------------------------------------
 def _kurtosis_points(runs: Path) -> list[dict]:
     """beta_w = 0 points of SWEEP_BETA and SWEEP_KN with vdf moments: W/d, L/d, Kn, centre and wall
-    kurtosis of u_x, and the range over all bins."""
+    kurtosis of u_x, the centre skewness, the range of the kurtosis over all bins and the window."""
     out = []
     for sweep, where in ((SWEEP_BETA, {"beta_w": 0.0}), (SWEEP_KN, None)):
         for r in _rows(runs, sweep, where):
@@ -137,7 +137,9 @@ def _kurtosis_points(runs: Path) -> list[dict]:
             out.append({"sweep": sweep, "name": r["name"], "dir": r["dir"], "W_d": r["W_d"],
                         "L_d": r["W_d"] * r["L_W"], "Kn": r[KN], "bins": len(ks),
                         "centre": _kurtosis(vdf_bin_row(r["dir"], "x", "centre")),
-                        "wall": _kurtosis(vdf_bin_row(r["dir"], "x", "wall")), "lo": min(ks), "hi": max(ks)})
+                        "skew": float(vdf_bin_row(r["dir"], "x", "centre")["skewness"]),
+                        "wall": _kurtosis(vdf_bin_row(r["dir"], "x", "wall")), "lo": min(ks), "hi": max(ks),
+                        "window": (r.get("window.t_from"), r.get("window.t_to"))})
     return sorted(out, key=lambda p: p["Kn"])
 
 
@@ -169,34 +171,44 @@ def kurtosis_kn(runs: Path) -> Result:
         return Result(NOT_RUN, f"No vdf moments in {SWEEP_BETA} (beta_w = 0) or {SWEEP_KN} under {runs}.")
     lines = ["Stream-wise kurtosis κ_x (eq. 3.5, `granpois vdf` defaults: eq. 2.22 bins, u = v − U of the bin's "
              "time average) at e_n = 0.99, β_w = 0, ν = 0.01, by Knudsen number (block-jackknife errors):", "",
-             "| sweep | W/d | L/d | Kn | bins | κ_x centre | κ_x wall | κ_x over all bins |", "|---|---|---|---|---|---|---|---|"]
+             "| sweep | W/d | L/d | Kn | bins | κ_x centre | κ_x wall | κ_x over all bins | skewness of u_x, centre |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for p in pts:
         lines.append(f"| {p['sweep']} | {p['W_d']:g} | {p['L_d']:.0f} | {p['Kn']:.3g} | {p['bins']} | {_f(*p['centre'])} "
-                     f"| {_f(*p['wall'])} | {p['lo']:.2f} – {p['hi']:.2f} |")
+                     f"| {_f(*p['wall'])} | {p['lo']:.2f} – {p['hi']:.2f} | {p['skew']:.2f} |")
     cross = crossing([p["Kn"] for p in pts], [p["centre"][0] for p in pts], THESIS_KURTOSIS)
     rising = all(b["centre"][0] > a["centre"][0] for a, b in zip(pts, pts[1:]) if b["Kn"] > 0.9)
     lines += ["", f"κ_x rises steeply with Kn above Kn ≈ 1 ({'monotonically' if rising else 'not monotonically'} "
               "over these points): wall collisions with β_w = 0 stop a particle's stream-wise motion, gravity then "
               "accelerates it along its free flight, and the longer the flights (the higher Kn) the longer the "
-              "right tail (the skewness of u_x is positive, 1-2, at these Kn)."
+              "right tail (the positive skewness of u_x)."
               + (f" The centre value crosses the thesis' {THESIS_KURTOSIS:g} at Kn ≈ {cross:.2g} (interpolated in "
                  "log Kn)." if cross else "")]
+    low = [p for p in pts if p["Kn"] < 0.9]
+    if low:
+        lines.append("At " + ", ".join(f"Kn = {p['Kn']:.2g}" for p in low) + " the centre is "
+                     + ", ".join(_f(*p["centre"]) for p in low) + " and the wall bin " + ", ".join(_f(*p["wall"]) for p in low)
+                     + ": the thesis' \"~3 near the centre but > 3 close to the wall\" for its lower Kn.")
     campaign = [p for p in pts if p["sweep"] == SWEEP_BETA and math.isclose(p["W_d"], 10.0)]
     if campaign:
         c = campaign[0]
         lines += ["", f"Where the campaign's {_f(*c['centre'])} comes from (the point {SWEEP_BETA}/{c['name']}, "
                   f"Kn = {c['Kn']:.3g}, the finding's centre bin; the wall bin gives {_f(*c['wall'])}), re-analysed "
                   "from its frames:", ""]
-        for label, centre, wall in _variants(c):
+        var = _variants(c)
+        for label, centre, wall in var:
             lines.append(f"- {label}: centre {_f(*centre)}, wall {_f(*wall)}")
-        lines += ["", "Neither the bin width nor the fluctuation frame moves κ_x towards 4.9: one bin across the "
-                  "whole channel changes it by less than 1 (a bin across a linear U(y) mixes shifted Gaussians, whose "
-                  "kurtosis is 3 + (k_m − 3) m₂²/(σ² + m₂)² with k_m = 1.8 for uniformly spread means: it lowers κ, "
-                  "and at this Kn U(y) is nearly flat anyway), and eq. 2.23's instantaneous bin mean lowers it by "
-                  "about one unit. The window starts after a transient of a few time units (E(t) is steady from "
-                  "t ≈ 20 of 3000), and two further seeds, a run of twice the length and L/d = 2000 instead of 500 "
-                  "at W/d = 10 gave 7.5-8.1 (2026-12-19, commit 5ac5a76, a shared 2-core Intel Xeon): not a "
-                  "statistical accident either."]
+        moved = ", ".join(f"{centre[0] - c['centre'][0]:+.2f} ({label.split(' (')[0]})" for label, centre, _ in var)
+        t0, t1 = c["window"]
+        window = (f"The window is t = {t0:g} .. {t1:g} (after the transient vdf and bin detect from E(t)); "
+                  if t0 is not None and t1 is not None else "")
+        lines += ["", "Neither the bin width nor the fluctuation frame moves κ_x towards 4.9"
+                  + (f" (centre: {moved})" if var else "") + ". A bin across a linear U(y) mixes shifted "
+                  "Gaussians, whose kurtosis is 3 + (k_m − 3) m₂²/(σ² + m₂)² with k_m = 1.8 for uniformly spread "
+                  "means: a wide bin lowers κ rather than inflating it, and at this Kn U(y) is nearly flat anyway. "
+                  f"{window}{'r' if window else 'R'}e-runs at W/d = 10 to t = 6000 (seeds 1 and 2) and at L/d = 2000 "
+                  "instead of 500 (N = 255) gave 7.5-8.1 ± 0.3 in the centre (2026-12-19, commit 5ac5a76, a shared "
+                  "2-core Intel Xeon): not a statistical accident, nor the run length or L/d."]
     smooth = [r for r in _rows(runs, SWEEP_EN, {"W_d": 10.0}) if (r["dir"] / "vdf_moments.csv").exists()]
     if smooth:
         ks = ", ".join(f"{_f(*_kurtosis(vdf_bin_row(r['dir'], 'x', 'centre')))} (e_n = {r['e_n']:g})" for r in smooth)
@@ -211,14 +223,16 @@ def kurtosis_kn(runs: Path) -> Result:
     (v, e), ok = r["centre"], abs(r["centre"][0] - THESIS_KURTOSIS) <= SIGMAS * r["centre"][1] + TOL_KURTOSIS
     lines += ["", "Which Kn is the thesis' \"Kn ~ O(1)\" here? Its Fig. 3.23 has the same e_n, β_w and ν and spans "
               f"W/d = 3.92 .. 19.63 for its Kn = 3.7 .. 1.16: its Kn ≈ 1 is W/d ≈ {THESIS_KN_WIDTH:g}, our "
-              f"Kn_enskog_mean = {r['Kn']:.3g} there (the thesis' mean free path differs from ours by a factor "
-              f"~1.2). There our κ_x is {_f(v, e)} in the centre and {r['lo']:.2f} – {r['hi']:.2f} over all "
+              f"Kn_enskog_mean = {r['Kn']:.3g} there (our Kn is {r['Kn'] / 1.16:.2g} times the thesis' at this "
+              "width: the mean free paths are defined differently). "
+              f"There our κ_x is {_f(v, e)} in the centre and {r['lo']:.2f} – {r['hi']:.2f} over all "
               f"{r['bins']} bins: ~4.9 throughout, as the thesis says" + (" (within 2 errors + 0.3)." if ok else
                                                                          ", but outside 2 errors + 0.3.")]
     inst = _variants(r, (INSTANT,))
     shift = f"to {_f(*inst[0][1])} in the centre ({_f(*inst[0][2])} at the wall)" if inst else "by a few tenths"
-    lines += ["", "Conclusion: no bug and no analysis choice; the campaign's W/d = 10 is Kn ≈ 2.7, well above the "
-              "thesis' Kn ~ 1, where κ_x is ~7.6. The definition the thesis states (eq. 3.5 about the bin's mean, "
+    at10 = f"the campaign's W/d = 10 is Kn ≈ {campaign[0]['Kn']:.2g}, " if campaign else "W/d = 10 is "
+    lines += ["", f"Conclusion: no bug and no analysis choice; {at10}well above the thesis' Kn ~ 1, and κ_x grows "
+              "steeply with Kn there. The definition the thesis states (eq. 3.5 about the bin's mean, "
               "u from eq. 2.23, bins of eq. 2.22) is vdf's with `--fluct instant`, which lowers κ_x at the "
               f"thesis' width {shift}, still ~4.9 within the figure's reading (the default `--fluct mean` is kept, "
               f"as for every other vdf finding). The finding now reads the centre bin of {SWEEP_KN} at W/d = {THESIS_KN_WIDTH:g}."]
@@ -290,9 +304,10 @@ def tail_exponents(runs: Path) -> Result:
         lines.append(f"The exponent of a Gaussian's tail fitted the same way (double log beyond |c| = 1) from "
                      f"{n_min} independent samples, 100 seeded replicas: {ref['mean']:.2f} ± {ref['sd']:.2f} (5-95 %: "
                      f"{ref['p5']:.2f} – {ref['p95']:.2f}); our samples are time-correlated, so their spread is larger. "
-                     "A single tail of α ≈ 1.4-1.55 is therefore 1.5-2 standard deviations from a Gaussian's 2 at this "
-                     "sample size, and moving the threshold from 1 to 2 moves the pooled α by about its error while "
-                     "the tails lose half of their points or become unfittable.")
+                     f"A single tail of α ≈ 1.4-1.55 is therefore {0.45 / ref['sd']:.1f}-{0.6 / ref['sd']:.1f} of these "
+                     "standard deviations from a Gaussian's 2 at this sample size. Refitting beyond |c| = 1.5 moves "
+                     "the pooled α by about its (larger) error; beyond |c| = 2 the tails keep too few points for a "
+                     "useful fit (errors of 0.4 and more, or none fitted).")
     off = [f"e_n = {e:g}: {_f(*m, 3)} vs {w:g}" for e, m, w, t in verdicts if abs(m[0] - w) > SIGMAS * m[1] + t]
     lines += ["", "The thesis fitted the double-logarithm plots of its Figs. 3.15c-d, 3.17 and 3.19 beyond |u/σ| = 1 "
               "(\"data points corresponding to |u| < 1 are ignored\"), both tails together for e_n = 0.99 and each "
