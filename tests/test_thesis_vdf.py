@@ -3,7 +3,6 @@ answers: a Gaussian mixture's kurtosis (the inflation or deflation a wide bin ac
 crossings, tail refits of known exponents, the spread of a Gaussian's double-log exponent, and each
 investigation on synthetic sweep directories of the campaign's file formats."""
 
-import csv
 import math
 
 import numpy as np
@@ -11,7 +10,9 @@ import pytest
 
 from granpois.analysis.vdf import VdfOptions, compute, histogram_edges, moments
 from granpois.thesis import inv_vdf
-from granpois.thesis.investigations import EXPLAINED, NOT_RUN, OPEN, registry
+from granpois.thesis.investigations import EXPLAINED, NOT_RUN, OPEN
+from granpois.thesis.registry import registry
+from sweeps import fake_sweep
 from test_bin import channel, write_run
 
 
@@ -115,27 +116,13 @@ def test_gaussian_alpha_spread_shrinks_with_samples():
 
 # --- the investigations on synthetic sweeps -----------------------------------------------------------
 def _sweep(root, name, keys, points):
-    """An expanded sweep directory: sweep.toml (keys), index.csv, and per point (dict of swept values,
-    summary numbers by section, files) its directory."""
-    d = root / name
-    d.mkdir(parents=True)
-    (d / "sweep.toml").write_text("keys = [" + ", ".join(f'"{k}"' for k in keys) + "]\n")
-    rows = []
-    for i, p in enumerate(points):
-        pname = "_".join(f"{k}={p['values'][k]:g}" for k in keys)
-        rows.append({"index": i, "name": pname, **p["values"]})
-        pd = d / pname
-        pd.mkdir()
-        text = ""
-        for section, values in p.get("summary", {}).items():
-            text += f"[{section}]\n" + "".join(f"{k} = {v!r}\n" for k, v in values.items())
-        (pd / "summary.toml").write_text(text)
+    """tests/sweeps.fake_sweep under root/name, each point a dict: values (swept), summary (flat numbers:
+    Kn_enskog_mean, U_0, y_walls.U_w, ...) and files (name -> text) written into its directory."""
+    d = fake_sweep(root / name, [(p["values"], p.get("summary", {})) for p in points], keys)
+    for p in points:
+        pdir = d / "_".join(f"{k}={p['values'][k]:g}" for k in keys)
         for fname, content in p.get("files", {}).items():
-            (pd / fname).write_text(content)
-    with open(d / "index.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=["index", "name", *keys])
-        w.writeheader()
-        w.writerows(rows)
+            (pdir / fname).write_text(content)
     return d
 
 
@@ -156,7 +143,7 @@ def test_every_investigation_is_not_run_without_its_sweeps(tmp_path):
 def test_kurtosis_kn_reads_the_thesis_width(tmp_path, centre, status):
     """Fig. 3.23's W/d = 19.63 point decides: 4.85 +- 0.1 in the centre agrees with 4.9 (EXPLAINED),
     7.0 does not (OPEN); the table lists every point by Kn and the crossing of 4.9 is interpolated."""
-    mfp = lambda kn: {"mean_free_path": {"Kn_enskog_mean": kn}}  # noqa: E731
+    mfp = lambda kn: {"Kn_enskog_mean": kn}  # noqa: E731
     _sweep(tmp_path, inv_vdf.SWEEP_KN, ["W_d", "L_W"], [
         {"values": {"W_d": 19.63, "L_W": 50.942}, "summary": mfp(1.39),
          "files": {"vdf_moments.csv": _moments_csv([1, 5, 9, 13, 18], [4.6, 4.7, centre, 4.7, 4.6])}},
@@ -177,8 +164,8 @@ def test_kurtosis_kn_reads_the_thesis_width(tmp_path, centre, status):
 
 def _en_point(e_n, W, kn, U_w, U_0, ratio):
     return {"values": {"e_n": e_n, "W_d": W, "L_W": 500 / W},
-            "summary": {"centre": {"U_0": U_0, "U_0_err": 0.3}, "mean_free_path": {"Kn_enskog_mean": kn},
-                        "walls.y_walls": {"U_w": U_w, "U_w_err": 0.3, "U_w_over_U0": ratio, "U_w_over_U0_err": 0.002}}}
+            "summary": {"U_0": U_0, "U_0_err": 0.3, "Kn_enskog_mean": kn, "y_walls.U_w": U_w, "y_walls.U_w_err": 0.3,
+                        "y_walls.U_w_over_U0": ratio, "y_walls.U_w_over_U0_err": 0.002}}
 
 
 @pytest.mark.parametrize("U_w_85, status", [(224.7, EXPLAINED), (100.0, OPEN)])
@@ -203,7 +190,7 @@ def _tail_point(tmp_path_unused, e_n, alpha, rng):
         for m in ("double_log", "direct"))
     summary = '[grid]\nshape = [9]\n[[bins]]\nlabel = "centre"\nnames = ["centre"]\nsamples = 5000\n'
     return {"values": {"e_n": e_n, "W_d": 250.0, "L_W": 2.0},
-            "summary": {"mean_free_path": {"Kn_enskog_mean": 0.11}},
+            "summary": {"Kn_enskog_mean": 0.11},
             "files": {"vdf_centre.csv": hist, "vdf_tails.csv": tails, "vdf_summary.toml": summary}}
 
 

@@ -1,6 +1,8 @@
 """Investigations of the velocity-distribution findings (thesis §3.3, Figs. 3.14-3.23) that differ from
-our runs, or that depend on how a vdf option is chosen: the stream-wise kurtosis at Kn ~ O(1) (Fig. 3.22),
-the tail exponents (Figs. 3.15-3.19), the slip against e_n (Fig. 3.14) and vdf's default bins.
+our runs or depend on a vdf option.
+
+The stream-wise kurtosis at Kn ~ O(1) (Fig. 3.22), the tail exponents (Figs. 3.15-3.19), the slip against
+e_n (Fig. 3.14) and vdf's default bins.
 
 Each `run(runs)` reads the sweeps under `runs` (point_rows, vdf_moments.csv, vdf_tails.csv,
 vdf_<bin>.csv, vdf_summary.toml) and returns NOT_RUN when its sweep is missing. Two of them re-analyse
