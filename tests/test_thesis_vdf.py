@@ -66,6 +66,9 @@ def test_vdf_kurtosis_of_a_wide_bin_across_a_linear_profile(tmp_path):
     tol = 4 * math.sqrt(24 / (F * n))
     assert one.moments["kurtosis"][0, 0] == pytest.approx(exact, abs=tol)
     assert exact < 2.7
+    variants = {label: (centre, wall) for label, centre, wall in inv_vdf._variants({"dir": run})}
+    assert variants[inv_vdf.ONE_BIN][0][0] == pytest.approx(one.moments["kurtosis"][0, 0], abs=tol)
+    assert inv_vdf.INSTANT in variants  # the window is vdf's default there: after the detected transient
     six = compute(run, VdfOptions(nbins=(6,), bins=("centre",), t_from=0.0))
     y = pos[..., 1].ravel()
     for b in range(6):  # bins of width 2: U spreads by 1 sd-unit, kurtosis 3 - 1.2 (1/12)^2 / (13/12)^2

@@ -22,7 +22,7 @@ import numpy as np
 
 from ..config import tomllib
 from ..sweep.fit import point_rows
-from .findings import KN, _pooled, _read_csv, matches, vdf_bin_row
+from .findings import KN, SIGMAS, _pooled, _read_csv, matches, vdf_bin_row
 from .investigations import EXPLAINED, NOT_RUN, OPEN, Investigation, Result
 
 SWEEP_BETA = "ch3_vdf_beta_w"  # Figs. 3.20-3.22: W/d = 10, 50, 250 at beta_w = -0.5, 0, 0.9
@@ -30,7 +30,6 @@ SWEEP_KN = "ch3_vdf_bimodal_kn"  # Fig. 3.23: the same e_n, beta_w, nu at W/d = 
 SWEEP_EN = "ch3_vdf_en"  # Figs. 3.14-3.19: e_n = 0.99, 0.9, 0.85 at W/d = 10, 50, 250
 THESIS_KURTOSIS = 4.9  # Fig. 3.22, stream-wise, Kn ~ O(1), "throughout the system"
 THESIS_KN_WIDTH = 19.63  # Fig. 3.23's widest channel, the thesis' Kn = 1.16 at these parameters
-SIGMAS = 2.0
 TOL_KURTOSIS = 0.3  # the finding's tolerance for a value read off the figure
 # the thesis' centre-bin exponents at Kn ~ O(0.1) (§3.3.1): ~2 for e_n = 0.99 and 0.9, 1.3-1.5 for 0.85
 THESIS_ALPHA = {0.99: (2.0, 0.2), 0.9: (2.0, 0.2), 0.85: (1.4, 0.1)}
