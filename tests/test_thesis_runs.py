@@ -170,3 +170,28 @@ def test_run_times_sum_every_segment_of_a_point(tmp_path):
     assert got["ch4"] == {"points": 1, "wall_s": 10.0, "first": "2026-12-19 01:00:04", "last": "2026-12-19 02:00:07"}
     assert got["ch5"]["wall_s"] == 2.0
     assert "chapter 4: 1 points, 0 min" in report.runs_text(tmp_path)
+
+
+def test_report_lists_the_differing_findings_no_investigation_names(tmp_path, monkeypatch):
+    """Two differing findings, one named by an investigation: the report links that one's row to the
+    investigation's anchor, writes the investigation under it, and names the other under the counts;
+    with both named it says every one links."""
+    from granpois.thesis import registry, report
+    from granpois.thesis.investigations import EXPLAINED, Investigation, Result
+
+    def row(fid):
+        return {"id": fid, "section": "3.2", "figure": "3.1", "parameters": "p", "claim": "c", "ours": "1",
+                "points": "1/1", "verdict": "differs", "why": ""}
+
+    results = [row("a"), row("b")]
+    because = lambda runs: Result(EXPLAINED, "because")  # noqa: E731
+    one = [Investigation("why-a", "Why a", ("a",), because)]
+    monkeypatch.setattr(registry, "registry", lambda: one)
+    text = report.report(results, tmp_path, tmp_path / "findings.toml")
+    assert "Differing with no investigation: b." in text
+    assert "Investigations: explained 1 (of 1)" in text
+    assert "| differs | [investigated](#inv-why-a) |" in text
+    assert '<a id="inv-why-a"></a>' in text and "because" in text
+    both = one + [Investigation("why-b", "Why b", ("b",), because)]
+    monkeypatch.setattr(registry, "registry", lambda: both)
+    assert "Every differing finding links to its investigation." in report.report(results, tmp_path, tmp_path / "f")

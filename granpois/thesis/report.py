@@ -61,26 +61,47 @@ def runs_text(runs: Path) -> str:
             "two points at once (`make -j2 thesis`).") if parts else ""
 
 
-def investigations_text(runs: Path) -> str:
-    """The investigations section: per investigation its title, status and text."""
-    items = registry.registry()
+def investigated(items) -> dict:
+    """Finding id -> the links to the investigations (of `items`) that name it in their `about`."""
+    about: dict = {}
+    for inv in items:
+        for fid in inv.about:
+            about.setdefault(fid, []).append(f"[investigated](#inv-{inv.id})")
+    return about
+
+
+def uninvestigated(results: list[dict], about: dict) -> list[str]:
+    """The ids of the findings that differ and that no investigation names."""
+    return [r["id"] for r in results if r["verdict"] == "differs" and r["id"] not in about]
+
+
+def investigations_text(items, outcomes) -> str:
+    """The investigations section: per investigation (`items`, their results `outcomes`) its title,
+    status and text."""
     if not items:
         return ""
     lines = ["", "## Investigations of the disagreements", ""]
-    for inv in items:
-        res = inv.run(Path(runs))
+    for inv, res in zip(items, outcomes):
         lines += [f'<a id="inv-{inv.id}"></a>', "", f"### {inv.title}", "", f"*About:* {', '.join(inv.about)}. *Status:* **{res.status}**.", "",
                   res.text.strip(), ""]
     return "\n".join(lines)
 
 
+def _tally(values) -> str:
+    counts: dict = {}
+    for v in values:
+        counts[v] = counts.get(v, 0) + 1
+    return ", ".join(f"{k} {v}" for k, v in sorted(counts.items()))
+
+
 def report(results: list[dict], runs: Path, findings_path: Path, note: str = "", figures_md: str = "") -> str:
     """The Markdown text of the report: a header (when, which commit, where the runs are, `note`, the
     counts of each verdict), one table row per finding, the `figures_md` section (figures.section), then
-    the investigations."""
-    counts = {}
-    for r in results:
-        counts[r["verdict"]] = counts.get(r["verdict"], 0) + 1
+    the investigations; a differing finding that no investigation names is listed under the counts."""
+    items = registry.registry()
+    outcomes = [inv.run(Path(runs)) for inv in items]
+    about = investigated(items)
+    loose = uninvestigated(results, about)
     lines = [
         "# The thesis' findings against granpois",
         "",
@@ -96,21 +117,20 @@ def report(results: list[dict], runs: Path, findings_path: Path, note: str = "",
         "",
         *([note, ""] if note else []),
         *([ran, ""] if (ran := runs_text(runs)) else []),
-        "Counts: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())) + f" (of {len(results)}).",
+        f"Counts: {_tally(r['verdict'] for r in results)} (of {len(results)}). Investigations: "
+        f"{_tally(o.status for o in outcomes)} (of {len(items)}). "
+        + (f"Differing with no investigation: {', '.join(loose)}." if loose
+           else "Every differing finding links to its investigation."),
         "",
         "| § | figure | parameters | thesis | ours | points done | verdict | why |",
         "|---|---|---|---|---|---|---|---|",
     ]
-    about = {}
-    for inv in registry.registry():
-        for fid in inv.about:
-            about.setdefault(fid, []).append(f"[investigated](#inv-{inv.id})")
     for r in results:
         why = "; ".join(filter(None, [r["why"], *about.get(r["id"], [])]))
         lines.append("| " + " | ".join(_cell(x) for x in (r["section"], r["figure"], r["parameters"], r["claim"],
                                                             r["ours"] or "—", r["points"], r["verdict"],
                                                             why or "—")) + " |")
-    return "\n".join(lines) + "\n" + (figures_md + "\n" if figures_md else "") + investigations_text(runs)
+    return "\n".join(lines) + "\n" + (figures_md + "\n" if figures_md else "") + investigations_text(items, outcomes)
 
 
 def main(argv=None) -> int:
