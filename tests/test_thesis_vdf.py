@@ -183,30 +183,57 @@ def test_slip_en_compares_U_w_and_its_ratio(tmp_path, U_w_85, status):
     assert "| 250 | 0.11 | 0.85 |" in res.text
 
 
-def _tail_point(tmp_path_unused, e_n, alpha, rng):
+def _tail_point(e_n, alphas, rng):
+    """A point whose bins (name -> alpha of its four tails, +- 0.1) hold Gaussian histograms of 5000 samples."""
     edges = histogram_edges(10.0, 0.1)
     c = 0.5 * (edges[1:] + edges[:-1])
-    nx, ny = (np.histogram(rng.standard_normal(5000), edges)[0] for _ in range(2))
-    hist = "# bin\n# units\nc,n_x,n_y\n" + "".join(f"{a:.6g},{x},{y}\n" for a, x, y in zip(c, nx, ny))
-    tails = "# tails\n# units\nbin,index,component,side,method,status,alpha,alpha_err\n" + "".join(
-        f"centre,5,{comp},{side},{m},fitted,{alpha},0.1\n" for comp in "xy" for side in ("left", "right")
-        for m in ("double_log", "direct"))
-    summary = '[grid]\nshape = [9]\n[[bins]]\nlabel = "centre"\nnames = ["centre"]\nsamples = 5000\n'
-    return {"values": {"e_n": e_n, "W_d": 250.0, "L_W": 2.0},
-            "summary": {"Kn_enskog_mean": 0.11},
-            "files": {"vdf_centre.csv": hist, "vdf_tails.csv": tails, "vdf_summary.toml": summary}}
+    files = {}
+    for name in alphas:
+        nx, ny = (np.histogram(rng.standard_normal(5000), edges)[0] for _ in range(2))
+        files[f"vdf_{name}.csv"] = "# bin\n# units\nc,n_x,n_y\n" + "".join(f"{a:.6g},{x},{y}\n" for a, x, y in zip(c, nx, ny))
+    files["vdf_tails.csv"] = "# tails\n# units\nbin,index,component,side,method,status,alpha,alpha_err\n" + "".join(
+        f"{name},5,{comp},{side},{m},fitted,{alpha},0.1\n" for name, alpha in alphas.items() for comp in "xy"
+        for side in ("left", "right") for m in ("double_log", "direct"))
+    files["vdf_summary.toml"] = "[grid]\nshape = [9]\n" + "".join(
+        f'[[bins]]\nlabel = "{name}"\nnames = ["{name}"]\nsamples = 5000\n' for name in alphas)
+    return {"values": {"e_n": e_n, "W_d": 250.0, "L_W": 2.0}, "summary": {"Kn_enskog_mean": 0.11}, "files": files}
 
 
-@pytest.mark.parametrize("alpha, status", [(2.0, EXPLAINED), (1.0, OPEN)])
-def test_tail_exponents_against_the_thesis(tmp_path, alpha, status):
-    """Four tails of 2.0 +- 0.1 at e_n = 0.99 agree with the thesis' 2 (EXPLAINED); 1.0 +- 0.1 does not
-    (OPEN). The refits beyond |c| = 1.5 and 2 of Gaussian histograms are reported."""
+@pytest.mark.parametrize("centre, wall, status, off", [(2.0, 1.9, EXPLAINED, None), (1.0, 1.9, OPEN, "centre"),
+                                                       (2.0, 2.5, OPEN, "wall")])
+def test_tail_exponents_against_the_thesis(tmp_path, centre, wall, status, off):
+    """At e_n = 0.99 the thesis has ~2 in the centre bin (within 0.2) and 1.84-1.9 in the wall bin (1.87
+    within 0.1): four tails of 2.0 and 1.9 (+- 0.1, so pooled +- 0.05) agree (EXPLAINED); a centre of 1.0
+    or a wall of 2.5 does not (OPEN, naming the bin). The refits beyond |c| = 1.5 and 2 of Gaussian
+    histograms are reported."""
     rng = np.random.default_rng(2)
-    _sweep(tmp_path, inv_vdf.SWEEP_EN, ["e_n", "W_d", "L_W"], [_tail_point(tmp_path, 0.99, alpha, rng)])
+    _sweep(tmp_path, inv_vdf.SWEEP_EN, ["e_n", "W_d", "L_W"], [_tail_point(0.99, {"centre": centre, "wall": wall}, rng)])
     res = inv_vdf.tail_exponents(tmp_path)
     assert res.status == status
-    assert f"| 0.99 | 5000 | double_log | {', '.join([f'{alpha:g} ± 0.1'] * 4)} | {alpha:g} ± 0.05 |" in res.text
+    for name, alpha, thesis in (("centre", centre, "2"), ("wall", wall, "1.87")):
+        assert (f"| {name} | 0.99 | 5000 | double_log | {', '.join([f'{alpha:g} ± 0.1'] * 4)} | {alpha:g} ± 0.05 |"
+                in res.text)
+        assert res.text.count(f"| {name} | 0.99 | 5000 |") == 2 and f"| {thesis} |" in res.text
     assert "from 5000 independent samples" in res.text
+    if off:
+        assert f"{off} bin, e_n = 0.99:" in res.text
+
+
+@pytest.mark.parametrize("thesis, still", [(2.0, False), (1.0, True)])
+def test_tail_exponents_refit_with_instant_fluctuations(tmp_path, thesis, still):
+    """A differing (bin, e_n) is re-analysed from the point's frames with --fluct instant: frames of
+    Gaussian velocities (sd 1) give tail exponents near a Gaussian's 2, so a thesis value of 2 (tolerance
+    0.3: the spread of a double-log fit from a few thousand samples) agrees and 1.0 still differs; a point
+    without run.h5 keeps the pair as still differing."""
+    rng = np.random.default_rng(5)
+    F, n, W = 200, 200, 12.0
+    pos = np.stack([rng.uniform(0, 12.0, (F, n)), rng.uniform(0.5, W - 0.5, (F, n))], axis=-1)
+    run = write_run(tmp_path / "r", channel(), np.arange(F) * 1.0, pos, rng.normal(0, 1, (F, n, 2)), bulk=True)
+    verdicts = [("wall", 0.99, (3.0, 0.05), thesis, 0.3)]
+    lines, left = inv_vdf._instant_text([{"e_n": 0.99, "dir": run}], verdicts)
+    assert (left == ["wall bin, e_n = 0.99"]) is still
+    assert any(line.startswith("- wall bin, e_n = 0.99:") and ("still differs" in line) is still for line in lines)
+    assert inv_vdf._instant_text([{"e_n": 0.99, "dir": tmp_path / "none"}], verdicts) == ([], ["wall bin, e_n = 0.99"])
 
 
 @pytest.mark.parametrize("samples, status", [(2314, EXPLAINED), (50, OPEN)])

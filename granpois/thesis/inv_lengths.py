@@ -725,9 +725,10 @@ INVESTIGATIONS = [  # in the thesis' order; granpois.thesis.registry lists them
     Investigation("table-3-1-kn", "Table 3.1's Knudsen numbers: which mean free path?",
                   ("Table 3.1", "3.1-density-centre"), table_3_1),
     Investigation("fig-3-6-shape", "Fig. 3.6: the place of the temperature peak and λ_0 against e_n",
-                  ("Fig. 3.6a top right inset", "Fig. 3.6b"), fig_3_6),
+                  ("3.6-ymax-en", "3.6-lambda0-en"), fig_3_6),
     Investigation("fig-3-13-lambda0", "Fig. 3.13: which λ_0 gives y_max/λ_0 = 2.4, 3.3, 4.8?",
-                  ("3.13-peak-nu", "3.13-ymax-nu"), fig_3_13),
+                  ("3.13-peak-nu", "3.13-peak-nu0.002", "3.13-peak-nu0.005", "3.13-ymax-nu"),
+                  fig_3_13),
     Investigation("fig-4-5-normalisation", "Figs. 4.5-4.6: which normalisation gives U_w ~ Kn^α with α = 0.87, "
                   "0.83, 0.73?", ("4.5-alpha-0.99", "4.5-alpha-0.95", "4.5-alpha-0.9", "4.6-gradient-kn"), fig_4_5),
 ]

@@ -32,7 +32,8 @@ THESIS_KURTOSIS = 4.9  # Fig. 3.22, stream-wise, Kn ~ O(1), "throughout the syst
 THESIS_KN_WIDTH = 19.63  # Fig. 3.23's widest channel, the thesis' Kn = 1.16 at these parameters
 TOL_KURTOSIS = 0.3  # the finding's tolerance for a value read off the figure
 # the thesis' centre-bin exponents at Kn ~ O(0.1) (§3.3.1): ~2 for e_n = 0.99 and 0.9, 1.3-1.5 for 0.85
-THESIS_ALPHA = {0.99: (2.0, 0.2), 0.9: (2.0, 0.2), 0.85: (1.4, 0.1)}
+THESIS_ALPHA = {"centre": {0.99: (2.0, 0.2), 0.9: (2.0, 0.2), 0.85: (1.4, 0.1)},
+                "wall": {0.99: (1.87, 0.1), 0.85: (1.4, 0.1)}}
 THRESHOLDS = (1.0, 1.5, 2.0)
 
 
@@ -241,10 +242,11 @@ def kurtosis_kn(runs: Path) -> Result:
 
 
 # --- 2. Figs. 3.15-3.19: tail exponents at Kn ~ O(0.1) --------------------------------------------
-def _centre_samples(point_dir: Path) -> int | None:
+def _samples(point_dir: Path, name: str = "centre") -> int | None:
+    """The samples (particle-frames) of the named bin (`centre`, `wall`, ...) in a point's vdf_summary.toml."""
     doc = tomllib.loads((point_dir / "vdf_summary.toml").read_text())
     for b in doc.get("bins", []):
-        if "centre" in b.get("names", []):
+        if name in b.get("names", []):
             return int(b["samples"])
     return None
 
@@ -261,44 +263,99 @@ def _cost(point_dir: Path) -> str:
     return f"N = {n.group(1)}, {int(ev.group(1)) / int(n.group(1)):.3g} pair collisions per particle, {ev.group(2)} s"
 
 
+def _tail_rows(r: dict, name: str) -> tuple[list[str], list[tuple], int | None]:
+    """Per method, the table row of one point's bin `name` (its four tails, their pooled mean and the refits
+    beyond the larger thresholds), the double-log verdict inputs (bin, e_n, mean, thesis, tol) and the
+    bin's samples; nothing when the point has no such bin."""
+    tails = [t for t in _read_csv(r["dir"] / "vdf_tails.csv") if t["bin"] == name]
+    if not tails or not (r["dir"] / f"vdf_{name}.csv").exists():
+        return [], [], None
+    n = _samples(r["dir"], name)
+    hist = _read_csv(r["dir"] / f"vdf_{name}.csv")
+    edges = edges_of(np.array([float(h["c"]) for h in hist]))
+    want, tol = THESIS_ALPHA[name].get(round(r["e_n"], 2), (math.nan, 0.0))
+    rows, verdicts = [], []
+    for method in ("double_log", "direct"):
+        vals = [(float(t["alpha"]), float(t["alpha_err"])) for comp in ("x", "y") for side in ("left", "right")
+                for t in tails if t["component"] == comp and t["side"] == side and t["method"] == method
+                and t["status"] == "fitted"]
+        mean = _pooled(vals) if vals else (math.nan, math.nan)
+        refits = []
+        for th in THRESHOLDS[1:]:
+            fits = [refit_tail(edges, [float(h["n_" + comp]) for h in hist], th, 10, side)[method]
+                    for comp in ("x", "y") for side in ("left", "right")]
+            got = [(f["alpha"], f["alpha_err"]) for f in fits if f["status"] == "fitted"]
+            refits.append(f"{_f(*_pooled(got), 2)} ({len(got)} of 4)" if got else "not fitted")
+        rows.append(f"| {name} | {r['e_n']:g} | {n} | {method} | {', '.join(_f(v, e, 2) for v, e in vals)} | "
+                    f"{_f(*mean, 3)} | {refits[0]} | {refits[1]} | {'—' if math.isnan(want) else f'{want:g}'} |")
+        if method == "double_log" and math.isfinite(mean[0]) and math.isfinite(want):
+            verdicts.append((name, r["e_n"], mean, want, tol))
+    return rows, verdicts, n
+
+
+def _instant_tails(point: dict) -> dict:
+    """Bin name -> the double-log tail fits [(alpha, error)] of u_x left, right, u_y left, right of a point
+    re-analysed from its frames with `--fluct instant` (eq. 2.23); {} without its run.h5."""
+    from ..analysis.vdf import VdfOptions, compute
+
+    if not (point["dir"] / "run.h5").exists():
+        return {}
+    out: dict = {}
+    for t in compute(point["dir"], VdfOptions(fluct="instant")).tails:
+        if t["method"] == "double_log" and t.get("status") == "fitted":
+            out.setdefault(t["bin"], []).append((float(t["alpha"]), float(t["alpha_err"])))
+    return out
+
+
+def _instant_text(pts: list, verdicts: list) -> tuple[list[str], list[str]]:
+    """The re-analysis with `--fluct instant` of the (bin, e_n) pairs in `verdicts` that differ: its lines,
+    and the pairs that still differ under it."""
+    differ = [(b, e, w, t) for b, e, m, w, t in verdicts if abs(m[0] - w) > SIGMAS * m[1] + t]
+    by_en = {round(r["e_n"], 2): r for r in pts}
+    lines, still = [], []
+    cache: dict = {}
+    for b, e, w, t in differ:
+        r = by_en.get(round(e, 2))
+        fits = cache.setdefault(round(e, 2), _instant_tails(r) if r else {}).get(b, [])
+        if not fits:
+            still.append(f"{b} bin, e_n = {e:g}")
+            continue
+        m = _pooled(fits)
+        agree = abs(m[0] - w) <= SIGMAS * m[1] + t
+        lines.append(f"- {b} bin, e_n = {e:g}: {', '.join(_f(v, x, 2) for v, x in fits)}; mean {_f(*m, 3)} against "
+                     f"the thesis' {w:g}: {'agrees' if agree else 'still differs'}")
+        if not agree:
+            still.append(f"{b} bin, e_n = {e:g}")
+    if lines:
+        lines = ["", "The same points re-analysed from their frames with `--fluct instant` (u about the frame's own "
+                 "bin mean, the fluctuation the thesis defines in eq. 2.23; α of the double-log fits, u_x left, "
+                 "right, u_y left, right):", ""] + lines
+    return lines, still
+
+
 def tail_exponents(runs: Path) -> Result:
     rows = [r for r in _rows(runs, SWEEP_EN) if (r["dir"] / "vdf_centre.csv").exists() and isinstance(r.get(KN), float)]
     if not rows:
         return Result(NOT_RUN, f"No centre-bin distributions (vdf_centre.csv) in {SWEEP_EN} under {runs}.")
     kn = min(r[KN] for r in rows)
     pts = sorted([r for r in rows if math.isclose(r[KN], kn, rel_tol=0.05)], key=lambda r: -r["e_n"])
-    lines = [f"Centre-bin tail exponents α of P(c) = C exp(−γ|c|^α) at our smallest Kn, {kn:.3g} (W/d = "
-             f"{pts[0]['W_d']:g}), e_n = 0.99, 0.9, 0.85, β_w = −0.9, ν = 0.01: per e_n the four tails (u_x, u_y; "
-             "left, right) of the campaign's fits (threshold |c| = 1, block-jackknife errors), their mean, and "
-             "the same histograms refitted beyond |c| = 1.5 and 2 (the fits' own errors, pooled over the four "
-             "tails):", "",
-             "| e_n | samples | method | α: x left, x right, y left, y right | mean of 4 | beyond 1.5 | beyond 2 | thesis |",
-             "|---|---|---|---|---|---|---|---|"]
+    lines = [f"Centre- and wall-bin tail exponents α of P(c) = C exp(−γ|c|^α) at our smallest Kn, {kn:.3g} (W/d = "
+             f"{pts[0]['W_d']:g}), e_n = 0.99, 0.9, 0.85, β_w = −0.9, ν = 0.01: per bin and e_n the four tails "
+             "(u_x, u_y; left, right) of the campaign's fits (threshold |c| = 1, block-jackknife errors), their "
+             "mean, and the same histograms refitted beyond |c| = 1.5 and 2 (the fits' own errors, pooled over "
+             "the four tails). The thesis' values: the centre ~2 for e_n = 0.99 and 0.9 and 1.3-1.5 "
+             "\"throughout\" for e_n = 0.85 (Figs. 3.15, 3.17, 3.19); the wall bin 1.84-1.9 for e_n = 0.99 at the "
+             "lower Kn (§3.3.1, \"attributed to the wall roughness\").", "",
+             "| bin | e_n | samples | method | α: x left, x right, y left, y right | mean of 4 | beyond 1.5 | beyond 2 | thesis |",
+             "|---|---|---|---|---|---|---|---|---|"]
     verdicts, n_min = [], None
-    for r in pts:
-        tails = [t for t in _read_csv(r["dir"] / "vdf_tails.csv") if t["bin"] == "centre"]
-        n = _centre_samples(r["dir"])
-        n_min = n if n_min is None else min(n_min, n)
-        hist = _read_csv(r["dir"] / "vdf_centre.csv")
-        c = np.array([float(h["c"]) for h in hist])
-        edges = edges_of(c)
-        want, tol = THESIS_ALPHA.get(round(r["e_n"], 2), (math.nan, 0.0))
-        for method in ("double_log", "direct"):
-            vals = [(float(t["alpha"]), float(t["alpha_err"])) for comp in ("x", "y") for side in ("left", "right")
-                    for t in tails if t["component"] == comp and t["side"] == side and t["method"] == method
-                    and t["status"] == "fitted"]
-            cells = ", ".join(_f(v, e, 2) for v, e in vals)
-            mean = _pooled(vals) if vals else (math.nan, math.nan)
-            refits = []
-            for th in THRESHOLDS[1:]:
-                fits = [refit_tail(edges, [float(h["n_" + comp]) for h in hist], th, 10, side)[method]
-                        for comp in ("x", "y") for side in ("left", "right")]
-                got = [(f["alpha"], f["alpha_err"]) for f in fits if f["status"] == "fitted"]
-                refits.append(f"{_f(*_pooled(got), 2)} ({len(got)} of 4)" if got else "not fitted")
-            lines.append(f"| {r['e_n']:g} | {n} | {method} | {cells} | {_f(*mean, 3)} | {refits[0]} | {refits[1]} "
-                         f"| {want:g} |")
-            if method == "double_log" and math.isfinite(mean[0]):
-                verdicts.append((r["e_n"], mean, want, tol))
+    for name in ("centre", "wall"):
+        for r in pts:
+            got, v, n = _tail_rows(r, name)
+            lines += got
+            verdicts += v
+            if name == "centre" and n is not None:
+                n_min = n if n_min is None else min(n_min, n)
     ref = gaussian_alpha_spread(n_min, reps=100) if n_min else None
     lines += [""]
     if ref:
@@ -309,22 +366,34 @@ def tail_exponents(runs: Path) -> Result:
                      "standard deviations from a Gaussian's 2 at this sample size. Refitting beyond |c| = 1.5 moves "
                      "the pooled α by about its (larger) error; beyond |c| = 2 the tails keep too few points for a "
                      "useful fit (errors of 0.4 and more, or none fitted).")
-    off = [f"e_n = {e:g}: {_f(*m, 3)} vs {w:g}" for e, m, w, t in verdicts if abs(m[0] - w) > SIGMAS * m[1] + t]
+    off = [f"{b} bin, e_n = {e:g}: {_f(*m, 3)} vs {w:g}" for b, e, m, w, t in verdicts
+           if abs(m[0] - w) > SIGMAS * m[1] + t]
     lines += ["", "The thesis fitted the double-logarithm plots of its Figs. 3.15c-d, 3.17 and 3.19 beyond |u/σ| = 1 "
               "(\"data points corresponding to |u| < 1 are ignored\"), both tails together for e_n = 0.99 and each "
               "tail separately for the inelastic cases, and gives no error bars; it averaged over N × 5000 to N × "
               "30000 collisions (§2.5, §3.2), against our "
               f"{_cost(pts[0]['dir']) or 'runs (cost not recorded)'}: its histograms reach further into the tail. For "
               "e_n = 0.85 at Kn ~ O(0.1) it reports α ≈ 1.3-1.5 itself, and a higher exponent for the right tail of "
-              "u_x than for the left, as ours has.",
+              "u_x than for the left, as ours has. The findings of one tail (3.15-alpha-wall, 3.19-alpha-kn0.1) read "
+              "the right tail of u_x, the longest: the pooled mean above is the thesis' \"both tails analysed "
+              "together\".",
               "", "Kn ~ O(0.01) is not reachable at our size: it needs W/d ≈ 2500 at ν = 0.01 (Kn_enskog_mean ≈ 0.011; "
               "N ≈ 1.6 × 10⁴ at L/d = 500), ten times the particles of our W/d = 250 point, and a mean flow that develops over a viscous "
               "time growing as W², i.e. ~10³ times this point's cost: hours, not the minutes of this campaign."]
     if off:
         lines += ["", "Beyond 2 errors (+ the thesis' spread) of the thesis' value: " + "; ".join(off) + "."]
-        return Result(OPEN, "\n".join(lines + ["", "Open: whether these differences survive runs long enough to put "
-                                               "the jackknife error of α below 0.1 (≳ 10⁵ samples per bin)."]))
-    lines += ["", "Conclusion: at Kn ≈ 0.1 the mean centre-bin exponents agree with the thesis' within 2 errors "
+        extra, still = _instant_text(pts, verdicts)
+        lines += extra
+        if not still:
+            lines += ["", "Conclusion: every difference above goes with the fluctuation's definition: with the "
+                      "thesis' eq. 2.23 (`--fluct instant`) the exponents agree with the thesis' within 2 errors "
+                      "(+ its spread); the two definitions differ by the bin mean's own fluctuations in time, which "
+                      "`--fluct mean` leaves in u."]
+            return Result(EXPLAINED, "\n".join(lines))
+        return Result(OPEN, "\n".join(lines + ["", f"Open: {'; '.join(still)} differ with either definition of the "
+                                               "fluctuation; whether they survive runs long enough to put the "
+                                               "jackknife error of α below 0.1 (≳ 10⁵ samples per bin)."]))
+    lines += ["", "Conclusion: at Kn ≈ 0.1 the mean exponents of both bins agree with the thesis' within 2 errors "
               "(+ the thesis' own spread); the single low tails are what a few thousand correlated samples give."]
     return Result(EXPLAINED, "\n".join(lines))
 
@@ -419,8 +488,9 @@ def default_bins(runs: Path) -> Result:
 INVESTIGATIONS = [
     Investigation("vdf-slip-en", "Fig. 3.14: the slip against e_n at Kn ~ O(0.1)", ("3.14-slip-en", "3.14-slip-en-U"),
                   slip_en),
-    Investigation("vdf-tail-exponents", "Figs. 3.15-3.19: centre-bin tail exponents at Kn ~ O(0.1)",
-                  ("3.15-gauss-elastic", "3.17-alpha-inelastic", "3.19-alpha-0.85"), tail_exponents),
+    Investigation("vdf-tail-exponents", "Figs. 3.15-3.19: tail exponents in the centre and wall bins at Kn ~ O(0.1)",
+                  ("3.15-gauss-elastic", "3.15-alpha-wall", "3.17-alpha-inelastic", "3.19-alpha-0.85",
+                   "3.19-alpha-kn0.1"), tail_exponents),
     Investigation("vdf-kurtosis-kn", "Fig. 3.22: the stream-wise kurtosis at Kn ~ O(1)", ("3.22-kurtosis-rough",),
                   kurtosis_kn),
     Investigation("vdf-default-bins", "vdf's default bins on the campaign's vdf points", ("Figs. 3.15-3.23",),
