@@ -104,6 +104,46 @@ def test_twin_peaks_of_a_profile_across_a_duct(tmp_path):
     assert verdict == "agrees" and "1.5 and 1.5 d from the walls" in ours
 
 
+def square_fields(path, nu):
+    """A fields.csv of a 4 x 4 (y, z) grid, nu(y, z) = nu(i, j) given as a function of the bin indices,
+    errors 0.002."""
+    with open(path, "w", newline="") as f:
+        f.write("# granpois bin (synthetic)\n")
+        w = csv.writer(f)
+        w.writerow(["y", "z", "nu", "nu_err"])
+        for i in range(4):
+            for j in range(4):
+                w.writerow([0.5 + i, 0.5 + j, nu(i, j), 0.002])
+
+
+def test_corner_check_reads_the_four_corner_bins_and_the_centre(tmp_path):
+    """Corners 0.3 at e_n = 0.8 and 0.1 at 0.99, centre 0.3 and 0.15: the corners at 0.8 exceed those at
+    0.99 (agrees), the 0.99 corners are below 0.8's (expect "<" agrees, ">" differs), and at 0.8 the
+    corners equal the centre within the errors (errors of four bins of 0.002 averaged: 0.001)."""
+    def corner(i, j):
+        return i in (0, 3) and j in (0, 3)
+
+    def centre(i, j):
+        return i in (1, 2) and j in (1, 2)
+
+    values = {0.8: (0.3, 0.3), 0.99: (0.1, 0.15)}
+    sweep = fake_sweep(tmp_path / "mf", [({"e_n": e}, {"Q": 1.0}) for e in values], ("e_n",))
+    for e, (c_nu, m_nu) in values.items():
+        square_fields(sweep / f"e_n={e:g}" / "fields.csv",
+                      lambda i, j, c_nu=c_nu, m_nu=m_nu: c_nu if corner(i, j) else m_nu if centre(i, j) else 0.2)
+    got = findings.corner_and_centre(sweep / "e_n=0.8" / "fields.csv", "nu")
+    assert got["corner"] == (0.3, 0.001) and got["centre"] == (0.3, 0.001)
+    rows = findings.point_rows(sweep)
+    check = {"kind": "corner", "y": "nu", "a": {"e_n": 0.8}, "b": {"e_n": 0.99}}
+    assert findings.check_corner({**check, "expect": ">"}, rows, sweep)[1] == "agrees"
+    assert findings.check_corner({**check, "a": {"e_n": 0.99}, "b": {"e_n": 0.8}, "expect": "<"}, rows, sweep)[1] == "agrees"
+    assert findings.check_corner({**check, "a": {"e_n": 0.99}, "b": {"e_n": 0.8}, "expect": ">"}, rows, sweep)[1] == "differs"
+    same = {"kind": "corner", "y": "nu", "a": {"e_n": 0.8}, "against": "centre", "expect": "="}
+    assert findings.check_corner(same, rows, sweep)[1] == "agrees"
+    assert findings.check_corner({**same, "a": {"e_n": 0.99}}, rows, sweep)[1] == "differs"
+    assert findings.check_corner({**same, "a": {"e_n": 0.5}}, rows, sweep)[1] == "not yet run"
+
+
 def label_sweep(root, configs, labels_of):
     """A sweep whose points have config.toml (the given values) and spectrum_labels.csv (time, label)."""
     keys = tuple(configs[0])

@@ -284,6 +284,46 @@ def check_twin_peaks(c, rows, sweep_dir):
     return ours, "agrees" if ok else "differs", why
 
 
+def corner_and_centre(path: Path, y: str) -> dict:
+    """Column `y` of a duct's fields.csv (a y-z grid) in its four corner bins (the bins at both walls of
+    both axes) and at its centre (the middle bin or two of each axis), each averaged and its error
+    combined as independent: {"corner": (value, error), "centre": (value, error)}."""
+    cells = {(float(r["y"]), float(r["z"])): (float(r[y]), float(r.get(y + "_err", "nan"))) for r in _read_csv(path)}
+    ys, zs = sorted({k[0] for k in cells}), sorted({k[1] for k in cells})
+
+    def middle(v):
+        n = len(v)
+        return [v[n // 2]] if n % 2 else [v[n // 2 - 1], v[n // 2]]
+
+    def mean(keys):
+        vals = [cells[k] for k in keys]
+        return (float(np.mean([v for v, _ in vals])), math.sqrt(sum(e * e for _, e in vals)) / len(vals))
+
+    return {"corner": mean([(a, b) for a in (ys[0], ys[-1]) for b in (zs[0], zs[-1])]),
+            "centre": mean([(a, b) for a in middle(ys) for b in middle(zs)])}
+
+
+def check_corner(c, rows, sweep_dir):
+    """A duct's corner value of `y` (fields.csv) at the points `a` against the corners at `b`, or against
+    the centre of the same points (`against = "centre"`): expect ">" or "<" beyond the errors, or "="
+    (within SIGMAS errors + `tol`)."""
+    def at(where, region):
+        dirs = _vdf_points({"where": where}, rows, sweep_dir, "fields.csv")
+        return _pooled([corner_and_centre(d / "fields.csv", c["y"])[region] for d in dirs]) if dirs else None
+
+    a = at(c["a"], "corner")
+    b = at(c["a"], "centre") if c.get("against") == "centre" else at(c["b"], "corner")
+    if a is None or b is None:
+        return "", NOT_RUN, "no fields.csv"
+    other = f"centre at {c['a']}" if c.get("against") == "centre" else f"corners at {c['b']}"
+    ours = f"{c['y']} in the corners at {c['a']}: {_fmt(*a)} vs {other}: {_fmt(*b)}"
+    diff, err = a[0] - b[0], math.hypot(a[1], b[1])
+    if c.get("expect", ">") == "=":
+        ok = abs(diff) <= SIGMAS * err + c.get("tol", 0.0)
+        return ours, "agrees" if ok else "differs", "" if ok else f"|difference| > {SIGMAS:g} errors + {c.get('tol', 0.0):g}"
+    return (ours, *_signed(diff, err, c.get("expect", ">") == ">"))
+
+
 def check_qualitative(c, rows, sweep_dir):
     """A claim our sweeps cannot check (a shape, an equality, parameters no sweep has): why, from the row."""
     return "", "not comparable", c["reason"]
@@ -291,7 +331,8 @@ def check_qualitative(c, rows, sweep_dir):
 
 CHECKS = {"compare": check_compare, "trend": check_trend, "power_law": check_power_law, "value": check_value,
           "vdf_alpha": check_vdf_alpha, "vdf_kurtosis": check_vdf_kurtosis, "vdf_bimodal": check_vdf_bimodal,
-          "label": check_label, "twin_peaks": check_twin_peaks, "qualitative": check_qualitative}
+          "label": check_label, "twin_peaks": check_twin_peaks, "corner": check_corner,
+          "qualitative": check_qualitative}
 
 
 def evaluate(finding: dict, runs: Path = RUNS) -> dict:
