@@ -14,7 +14,8 @@ def fake_sweep(root, points, keys):
         w = csv.writer(f)
         w.writerow(["index", "name", *keys, "config_hash"])
         for i, (values, summary) in enumerate(points):
-            name = "_".join(f"{k}={values[k]:g}" for k in keys)
+            name = "_".join(f"{k}={values[k]:g}" if isinstance(values[k], (int, float)) else f"{k}={values[k]}"
+                            for k in keys)
             w.writerow([i, name, *(values[k] for k in keys), "x"])
             if summary is None:
                 continue

@@ -6,6 +6,7 @@ import csv
 import math
 
 import numpy as np
+import pytest
 
 from granpois.analysis import output
 from granpois.thesis import findings, inv_chapter5, inv_steady
@@ -142,6 +143,22 @@ def test_corner_check_reads_the_four_corner_bins_and_the_centre(tmp_path):
     assert findings.check_corner(same, rows, sweep)[1] == "agrees"
     assert findings.check_corner({**same, "a": {"e_n": 0.99}}, rows, sweep)[1] == "differs"
     assert findings.check_corner({**same, "a": {"e_n": 0.5}}, rows, sweep)[1] == "not yet run"
+
+
+@pytest.mark.parametrize("corner_nu, status", [(0.1, EXPLAINED), (0.05, OPEN)])
+def test_duct_corners_counts_the_reachable_part_of_a_corner_bin(tmp_path, corner_nu, status):
+    """Bins 1 d wide: a centre reaches (1 - 0.5)^2 = 1/4 of a corner bin, so a whole-bin corner nu of 0.1
+    is 0.4 where centres can be, as dense as a centre of 0.4 (EXPLAINED); 0.05 is 0.2 (OPEN). The plates
+    point of the same sweep is left out."""
+    assert inv_chapter5.corner_reach(1.0) == 0.25 and inv_chapter5.corner_reach(1.2) == pytest.approx((0.7 / 1.2) ** 2)
+    pts = [({"geometry": g, "e_n": 0.8}, {"Q": 1.0}) for g in ("duct", "plates")]
+    sweep = fake_sweep(tmp_path / inv_chapter5.MEAN_FIELDS, pts, ("geometry", "e_n"))
+    square_fields(sweep / "geometry=duct_e_n=0.8" / "fields.csv",
+                  lambda i, j: corner_nu if i in (0, 3) and j in (0, 3) else 0.4)
+    res = inv_chapter5.duct_corners(tmp_path)
+    assert res.status == status
+    assert f"| 0.8 | 1 d | {corner_nu:.4g} ± 0.001 | 0.250 | {4 * corner_nu:.4g} ± 0.004 | 0.4 ± 0.001 |" in res.text
+    assert inv_chapter5.duct_corners(tmp_path / "none").status == NOT_RUN
 
 
 def label_sweep(root, configs, labels_of):

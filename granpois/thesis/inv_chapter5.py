@@ -1,5 +1,6 @@
 """Investigations of chapter 5: when the plates' sequence of density waves arrives against the initial
-temperature and the size, and which sign of beta_w the square duct's sequence needs."""
+temperature and the size, which sign of beta_w the square duct's sequence needs, and how dense the
+duct's corners are against its centre."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ from pathlib import Path
 
 from ..config import tomllib
 from ..sweep.fit import point_rows
+from .findings import SIGMAS, corner_and_centre
 from .investigations import EXPLAINED, NOT_RUN, OPEN, Result
 
 # The thesis' times of its plates snapshots (§5.4.1, Figs. 5.8-5.14) and its square duct's (§5.4.2,
@@ -118,3 +120,60 @@ def duct_sign(runs: Path) -> Result:
                  + "). Open question: whether the labeller reads a square wave that the thesis saw in its "
                    "iso-surfaces only; the iso-surface figures of this report show the frames themselves.")
     return Result(OPEN, "\n".join(lines))
+
+
+MEAN_FIELDS = "ch5_mean_fields"
+CORNER_TOL = 0.02  # the finding's tolerance on "as dense as the centre", read off Fig. 5.2b
+
+
+def corner_reach(width: float, radius: float = 0.5) -> float:
+    """The fraction of a corner bin (width x width at two walls, in d) that a sphere's centre can reach:
+    the centres keep `radius` from each wall."""
+    return (max(width - radius, 0.0) / width) ** 2
+
+
+def duct_corners(runs: Path) -> Result:
+    """Fig. 5.2b's corners against the centre: the corner bins' nu over the whole bin and over the part a
+    centre can reach, per e_n of the square duct in ch5_mean_fields."""
+    sweep_dir = Path(runs) / MEAN_FIELDS
+    rows = [r for r in (point_rows(sweep_dir) if (sweep_dir / "index.csv").exists() else [])
+            if r.get("geometry") == "duct" and (sweep_dir / r["name"] / "fields.csv").exists()]
+    if not rows:
+        return Result(NOT_RUN, f"No square-duct fields.csv in {sweep_dir}.")
+    lines = ["ν (fields.csv of `granpois bin`, its default grid) in the four corner bins and the 2 × 2 central "
+             "bins of the square duct of ch5_mean_fields (β_w = 1, ν = 0.15, W/d = 30); a bin's ν counts the "
+             "centres in it over the whole bin volume, but a centre keeps d/2 from each wall, so it reaches only "
+             "a fraction ((w − d/2)/w)² of a corner bin of width w.", "",
+             "| e_n | bin width | corner ν (whole bin) | reachable fraction | corner ν (reachable part) | centre ν | "
+             "corner / centre (reachable) |", "|---|---|---|---|---|---|---|"]
+    at_08 = None
+    for r in sorted(rows, key=lambda r: -r["e_n"]):
+        path = sweep_dir / r["name"] / "fields.csv"
+        with open(path) as f:
+            width = 2 * min(float(x["y"]) for x in csv.DictReader(line for line in f if not line.startswith("#")))
+        got = corner_and_centre(path, "nu")
+        (c, ce), (m, me) = got["corner"], got["centre"]
+        frac = corner_reach(width)
+        cr, cre = c / frac, ce / frac
+        lines.append(f"| {r['e_n']:g} | {width:.3g} d | {c:.4g} ± {ce:.2g} | {frac:.3f} | {cr:.4g} ± {cre:.2g} | "
+                     f"{m:.4g} ± {me:.2g} | {cr / m:.3f} |")
+        if math.isclose(r["e_n"], 0.8):
+            at_08 = (cr, cre, m, me, c)
+    if at_08 is None:
+        return Result(NOT_RUN, "\n".join(lines + ["", "No point at e_n = 0.8."]))
+    cr, cre, m, me, c = at_08
+    ok = abs(cr - m) <= SIGMAS * math.hypot(cre, me) + CORNER_TOL
+    lines += ["", f"The thesis' bins are 50 × 50 over W/d = 60 (1.2 d: a corner bin reaches {corner_reach(1.2):.2f} of "
+              f"its volume). At e_n = 0.8 our corner bins hold ν = {c:.3g} over the whole bin and {cr:.3g} ± {cre:.2g} over "
+              f"the part a centre reaches, against {m:.3g} ± {me:.2g} at the centre."]
+    if ok:
+        return Result(EXPLAINED, "\n".join(lines + ["", "Conclusion: counted over the volume the centres can reach, "
+                                                   "the corners at e_n = 0.8 are as dense as the centre (within "
+                                                   f"{SIGMAS:g} errors + {CORNER_TOL:g}), as the thesis says; the "
+                                                   "finding's whole-bin ν is diluted by the unreachable 1 − "
+                                                   "((w − d/2)/w)² of the corner bin (finding 5.2-duct-corners "
+                                                   "checks the corners' rise with inelasticity on that ν)."]))
+    return Result(OPEN, "\n".join(lines + ["", "Open: the corners differ from the centre at e_n = 0.8 over the whole "
+                                               "bin and over its reachable part; which volume did the thesis' Fig. "
+                                               "5.2b divide by, and is our W/d = 30 too narrow for its corners?"]))
+

@@ -216,7 +216,7 @@ def table_3_1(runs: Path) -> Result:
     printed = ", ".join(f"{r['W_over_L']:g}" for r in TABLE_3_1)
     bins = [(W / r["bins"], r["bins"]) for r, W in zip(TABLE_3_1, widths) if r["bins"]]
     lines = [
-        f"Table 3.1 lists, for ν = 0.01, L/d = 500 (e_n = 0.99, β_w = -0.5), N = "
+        "Table 3.1 lists, for ν = 0.01, L/d = 500 (e_n = 0.99, β_w = -0.5), N = "
         + ", ".join(str(r["N"]) for r in TABLE_3_1) + f" disks, a column printed \"L/W\" = {printed} and Kn = "
         + ", ".join(f"{k:g}" for k in kn_t) + ". N π/(4 ν L) gives W/d = "
         + ", ".join(f"{W:.1f}" for W in widths) + " (W/L = " + ", ".join(f"{W / TABLE_L:.4f}" for W in widths)

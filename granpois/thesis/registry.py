@@ -23,6 +23,8 @@ def registry() -> list[Investigation]:
                       ("5.4-plates-waves", "5.4-plates-asymmetric"), inv_chapter5.plates_timing),
         Investigation("duct-sign", "Chapter 5: the square duct at both signs of beta_w the thesis gives",
                       ("5.4-duct-square", "5.22-duct-symmetric", "5.24-duct-asymmetric", "5.4-duct-slug"), inv_chapter5.duct_sign),
+        Investigation("duct-corners", "Chapter 5: the square duct's corners against its centre (Fig. 5.2b)",
+                      ("5.2-duct-corners-centre",), inv_chapter5.duct_corners),
         Investigation("thesis-errata", "Where the thesis contradicts itself", ("3.15", "3.17", "3.20", "Table 3.1",
                       "3.6", "5.7", "5.16", "5.17", "5.26"), inv_slip.run_errata),
         Investigation("coverage", "Coverage of chapters 3-5 by the findings", ("configs/thesis/findings.toml",),
