@@ -262,3 +262,38 @@ def test_isosurface_of_the_first_frame_of_each_label(tmp_path):
     (path,) = F.isosurface_draw(data, tmp_path)
     with Image.open(path) as im:
         assert im.format == "PNG" and im.size == (640, 330)  # 2 panels of 3.2 x 3 in (+ the title) at 100 dpi
+
+
+def test_mean_fields_of_plates_and_duct(tmp_path):
+    """Plates: a 1D fields.csv, U = y (W - y), T = 1 + (y - W/2)^2: U/U_0 and T/T_0 are 1 at the middle bin.
+    Duct: a 4 x 4 grid whose middle z rows (z = 1.5, 2.5) hold U = y and the outer rows 100: the profile is
+    the mean over the middle rows only. The family is drawn from a sweep holding both geometries."""
+    import csv
+
+    W = 4.0
+    plates, duct = tmp_path / "plates.csv", tmp_path / "duct.csv"
+    with open(plates, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["y", "Ux", "nu", "T"])
+        for y in (0.5, 1.5, 2.0, 2.5, 3.5):
+            w.writerow([y, y * (W - y), 0.1, 1 + (y - W / 2) ** 2])
+    with open(duct, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["y", "z", "Ux", "nu", "T"])
+        for y in (0.5, 1.5, 2.5, 3.5):
+            for z in (0.5, 1.5, 2.5, 3.5):
+                w.writerow([y, z, y if z in (1.5, 2.5) else 100.0, 0.2, 1.0])
+    p = F.mean_field_profile(plates, W)
+    assert p["U_U0"][2] == 1.0 and p["T_T0"][2] == 1.0 and p["T_T0"][0] == pytest.approx(1 + 1.5**2)
+    assert list(p["y_W"]) == [0.125, 0.375, 0.5, 0.625, 0.875]
+    d = F.mean_field_profile(duct, W)
+    assert list(d["U_U0"]) == pytest.approx([0.5 / 2, 1.5 / 2, 2.5 / 2, 3.5 / 2])  # U_0 = mean of y = 1.5, 2.5
+    runs = tmp_path / "runs"
+    sweep = fake_sweep(runs / F.MEAN_FIELDS, [({"geometry": g, "e_n": 0.8, "W_d": W}, {"Q": 1.0})
+                                              for g in ("plates", "duct")], ("geometry", "e_n", "W_d"))
+    for g, src in (("plates", plates), ("duct", duct)):
+        (sweep / f"geometry={g}_e_n=0.8_W_d=4" / "fields.csv").write_text(src.read_text())
+    data = F.mean_fields_data(runs)
+    assert sorted(data) == ["duct", "plates"] and data["duct"][0]["e_n"] == 0.8
+    drawn = F.draw_all(runs, tmp_path / "out", only=["fig5_1_2"])
+    assert drawn[0].status == F.DRAWN and drawn[0].paths[0].exists()

@@ -746,6 +746,62 @@ def energy_draw(data, out: Path) -> list:
     return paths
 
 
+# --- Figs. 5.1-5.2: mean fields of the plates and the square duct against e_n ------------------------
+MEAN_FIELDS = "ch5_mean_fields"
+
+
+def _middle(values: np.ndarray) -> np.ndarray:
+    """The one or two middle values of a sorted grid axis."""
+    n = len(values)
+    return values[[n // 2]] if n % 2 else values[[n // 2 - 1, n // 2]]
+
+
+def mean_field_profile(path: Path, W: float) -> dict:
+    """U/U_0, nu and T/T_0 against y/W from a fields.csv: the profile itself between plates (bins along y),
+    in the duct (a y-z grid) the mean over the one or two middle z rows; U_0, T_0 at the profile's middle."""
+    t = read_csv(path)
+    if "z" in t:
+        keep = np.isin(t["z"], _middle(np.unique(t["z"])))
+        ys = np.unique(t["y"][keep])
+        cols = {k: np.array([t[k][keep & (t["y"] == y)].mean() for y in ys]) for k in ("Ux", "nu", "T")}
+    else:
+        ys, cols = t["y"], {k: t[k] for k in ("Ux", "nu", "T")}
+    mid = np.isin(ys, _middle(ys))
+    U0, T0 = cols["Ux"][mid].mean(), cols["T"][mid].mean()
+    return {"y_W": ys / W, "U_U0": cols["Ux"] / U0, "nu": cols["nu"], "T_T0": cols["T"] / T0}
+
+
+def mean_fields_data(runs: Path):
+    """{geometry: [{e_n, **mean_field_profile}] by falling e_n} of ch5_mean_fields; None without results."""
+    d, rows = done_rows(runs, MEAN_FIELDS)
+    out: dict = {}
+    for r in sorted(rows, key=lambda r: -_num(r.get("e_n"))):
+        path = d / r["name"] / "fields.csv"
+        if path.exists():
+            out.setdefault(r.get("geometry"), []).append(
+                {"e_n": _num(r.get("e_n")), **mean_field_profile(path, point_value(r, "W_d", d))})
+    return out or None
+
+
+def mean_fields_draw(data, out: Path) -> list:
+    path = out / "fig5_1_2_mean_fields_vs_y.png"
+    geoms = [g for g in ("plates", "duct") if g in data]
+    with _fig(path, (9.0, 2.8 * len(geoms))) as fig:
+        axes = np.atleast_2d(fig.subplots(len(geoms), 3))
+        for row, g in zip(axes, geoms):
+            for k, c in enumerate(data[g]):
+                for ax, name in zip(row, ("U_U0", "nu", "T_T0")):
+                    ax.plot(c["y_W"], c[name], "-", lw=1.0, color=LINE_COLOURS[k % len(LINE_COLOURS)],
+                            label=f"$e_n = {c['e_n']:g}$")
+            for ax, lab in zip(row, (r"$U/U_0$", r"$\nu$", r"$T/T_0$")):
+                ax.set_xlabel(Y_W)
+                ax.set_ylabel(lab)
+            row[1].set_title("plates" if g == "plates" else "square duct, middle of z", fontsize=9)
+            row[0].legend(loc="best", fontsize=7)
+        _label_panels(axes.ravel())
+    return [path]
+
+
 def iso_point(rows: list) -> dict | None:
     """The point whose iso-surfaces are drawn: e_n = 0.85 (the thesis' case) if done, else the first."""
     if not rows:
@@ -874,6 +930,11 @@ def families() -> list[Family]:
         Family("fig4_7", "4.7, 4.11", "Slip and wall temperature against Kn for several beta_w",
                "As above, one set per beta_w: U_w/U_0 and |d(U/U_0)/dy|_w (Fig. 4.7), T_w/T_0 and |d(T/T_0)/dy|_w "
                "(4.11); e_n = 0.99, nu = 0.01.", ("ch4_slip_kn_beta_w",), slip_beta_w_data, slip_beta_w_draw),
+        Family("fig5_1_2", "5.1, 5.2", "Mean fields of the plates and the square duct against e_n",
+               "U/U_0, nu and T/T_0 against y/W per e_n (0.99, 0.9, 0.8), U_0 and T_0 at the centre: between the "
+               "plates (Fig. 5.1) and across the square duct along the middle of z (Fig. 5.2, whose 50 x 50 bins the "
+               "thesis plots as surfaces); beta_w = 1, nu = 0.15, L:W:D = 2:1:1, W/d = 30 (the thesis: 60).",
+               (MEAN_FIELDS,), mean_fields_data, mean_fields_draw),
         Family("fig5_E", "5.7, 5.17", "Kinetic energy and pattern labels against time",
                "E(t)/(gd) (mean kinetic energy per degree of freedom, eqs. 2.28, 2.34) and, below, the label of "
                "every analysed frame (granpois spectrum; a heuristic reading of the dominant modes) against t, one "
