@@ -106,8 +106,9 @@ clean-cache:
 clean: clean-cache
 	rm -rf $(VENV) .pytest_cache
 
-## thesis: the thesis-reproduction sweeps configs/thesis/ch*.toml (reduced sizes: chapters 3-4 took 18 min, chapter 5
-## 12 min, on a shared 2-core Xeon, 2026-12-19) into runs/thesis/<name>/, each point resumable, then docs/THESIS.md (make -j2 thesis;
+## thesis: the thesis-reproduction sweeps configs/thesis/ch*.toml (chapters 3-4 reduced, chapter 5's waves at the thesis'
+## size: about 40 min with make -j2 on a free 2-core Xeon, 2026-12-19) into runs/thesis/<name>/, each point
+## resumable, then docs/THESIS.md and docs/thesis/*.png (make -j2 thesis;
 ## THESIS_ONLY=ch4 runs only the configs whose names start so; make -k goes on past failed points; a larger t_end or
 ## collisions_per_particle in a config extends the points already run)
 THESIS_ONLY ?= ch
@@ -120,6 +121,6 @@ thesis-sweep-%: $(STAMP)
 	$(BIN)/granpois sweep configs/thesis/$*.toml --out $(THESIS_RUNS)/$* --extend
 	-$(MAKE) -k -C $(THESIS_RUNS)/$*
 
-## thesis-report: docs/THESIS.md from whatever points of runs/thesis/ are done (seconds; runs nothing)
+## thesis-report: docs/THESIS.md and its figures from whatever points of runs/thesis/ are done (about 40 s; runs no simulation)
 thesis-report: $(STAMP)
 	$(BIN)/python -m granpois.thesis --runs $(THESIS_RUNS)

@@ -1,6 +1,5 @@
-"""Investigations of chapter 5: when the plates' sequence of density waves arrives against the initial
-temperature and the size, which sign of beta_w the square duct's sequence needs, and how dense the
-duct's corners are against its centre."""
+"""Investigations of chapter 5: the plates' wave times against T0 and size, the square duct's sign of
+beta_w, and its corners' density against its centre."""
 
 from __future__ import annotations
 
