@@ -30,6 +30,7 @@ from ..errors import GranpoisError
 from ..io.files import replacing
 from ..plots._common import errorbar, figure, read_csv, read_toml
 from ..sweep.fit import fit_rows, point_rows
+from .findings import middle
 
 DPI = 100
 KN = "Kn_enskog_mean"
@@ -750,23 +751,17 @@ def energy_draw(data, out: Path) -> list:
 MEAN_FIELDS = "ch5_mean_fields"
 
 
-def _middle(values: np.ndarray) -> np.ndarray:
-    """The one or two middle values of a sorted grid axis."""
-    n = len(values)
-    return values[[n // 2]] if n % 2 else values[[n // 2 - 1, n // 2]]
-
-
 def mean_field_profile(path: Path, W: float) -> dict:
     """U/U_0, nu and T/T_0 against y/W from a fields.csv: the profile itself between plates (bins along y),
     in the duct (a y-z grid) the mean over the one or two middle z rows; U_0, T_0 at the profile's middle."""
     t = read_csv(path)
     if "z" in t:
-        keep = np.isin(t["z"], _middle(np.unique(t["z"])))
+        keep = np.isin(t["z"], middle(np.unique(t["z"])))
         ys = np.unique(t["y"][keep])
         cols = {k: np.array([t[k][keep & (t["y"] == y)].mean() for y in ys]) for k in ("Ux", "nu", "T")}
     else:
         ys, cols = t["y"], {k: t[k] for k in ("Ux", "nu", "T")}
-    mid = np.isin(ys, _middle(ys))
+    mid = np.isin(ys, middle(ys))
     U0, T0 = cols["Ux"][mid].mean(), cols["T"][mid].mean()
     return {"y_W": ys / W, "U_U0": cols["Ux"] / U0, "nu": cols["nu"], "T_T0": cols["T"] / T0}
 

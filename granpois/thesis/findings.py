@@ -284,16 +284,18 @@ def check_twin_peaks(c, rows, sweep_dir):
     return ours, "agrees" if ok else "differs", why
 
 
+def middle(values):
+    """The one or two middle values of a sorted grid axis (a list or an array)."""
+    n = len(values)
+    return values[n // 2:n // 2 + 1] if n % 2 else values[n // 2 - 1:n // 2 + 1]
+
+
 def corner_and_centre(path: Path, y: str) -> dict:
     """Column `y` of a duct's fields.csv (a y-z grid) in its four corner bins (the bins at both walls of
     both axes) and at its centre (the middle bin or two of each axis), each averaged and its error
     combined as independent: {"corner": (value, error), "centre": (value, error)}."""
     cells = {(float(r["y"]), float(r["z"])): (float(r[y]), float(r.get(y + "_err", "nan"))) for r in _read_csv(path)}
     ys, zs = sorted({k[0] for k in cells}), sorted({k[1] for k in cells})
-
-    def middle(v):
-        n = len(v)
-        return [v[n // 2]] if n % 2 else [v[n // 2 - 1], v[n // 2]]
 
     def mean(keys):
         vals = [cells[k] for k in keys]
