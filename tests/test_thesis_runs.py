@@ -189,7 +189,7 @@ def test_plates_timing_reads_first_times_against_t0(tmp_path):
     assert res.status == EXPLAINED and "T0 = 100, W/d = 40" in res.text
     first = inv_chapter5.first_times(inv_chapter5.label_times(tmp_path / "ch5_plates_t0" / "T0=1"), thesis)
     assert all(math.isclose(first[k], 3 * t) for k, t in thesis.items())
-    assert "| T0 = 1, W/d = 40, e_n = 0.85 | 12 | 19 | 62 | 136 | 676 | 0 of 5 |" in res.text
+    assert "| T0 = 1, W/d = 40, e_n = 0.85 | 12 | 19 | 62 | 136 | 676 | 0 of 5 | all, in order; 3 |" in res.text
     (tmp_path / "ch5_plates_t0" / "T0=100" / "spectrum_labels.csv").unlink()
     assert inv_chapter5.plates_timing(tmp_path).status == OPEN
 
@@ -205,6 +205,25 @@ def test_duct_sign_names_the_sign_whose_sequence_matches(tmp_path):
     seq[-0.6] = [(80.0, "plug")]
     label_sweep(tmp_path / "again" / "ch5_duct_square", [{"beta_w": 0.6}, {"beta_w": -0.6}], lambda c: seq[c["beta_w"]])
     assert inv_chapter5.duct_sign(tmp_path / "again").status == OPEN
+
+
+def test_duct_sign_names_the_sign_with_the_whole_sequence_in_order(tmp_path):
+    """beta_w = +0.6 shows all five labels in the thesis' order at 3x its times (plus an earlier stray
+    plug frame), -0.6 the same but no slug: EXPLAINED, naming +0.6 with a delay of 3; the order and
+    median delay helpers on their own."""
+    thesis = inv_chapter5.DUCT_TIMES
+    seq = {0.6: [(3 * t, k) for k, t in thesis.items()] + [(40.0, "plug")],
+           -0.6: [(3 * t, k) for k, t in thesis.items() if k != "slug"]}
+    label_sweep(tmp_path / "ch5_duct_square", [{"beta_w": 0.6}, {"beta_w": -0.6}], lambda c: seq[c["beta_w"]])
+    res = inv_chapter5.duct_sign(tmp_path)
+    assert res.status == EXPLAINED and "Only β_w = +0.6 shows the thesis' whole sequence" in res.text
+    assert "every stage 3-3 × the thesis' snapshot time (median 3)" in res.text
+    assert "| no; 3 |" in res.text  # -0.6: no slug
+    first = {k: 3 * t for k, t in thesis.items()}
+    assert inv_chapter5.in_order(first, thesis) and inv_chapter5.delay(first, thesis) == 3.0
+    first["slug"] = 1.0  # the slug first seen before the plug
+    assert not inv_chapter5.in_order(first, thesis)
+    assert math.isnan(inv_chapter5.delay({k: math.nan for k in thesis}, thesis))
 
 
 def test_run_times_sum_every_segment_of_a_point(tmp_path):

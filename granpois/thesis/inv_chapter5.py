@@ -59,6 +59,26 @@ def matched(first: dict, thesis: dict) -> list[str]:
     return [k for k, t in thesis.items() if math.isfinite(first[k]) and 1 / NEAR <= first[k] / t <= NEAR]
 
 
+def in_order(first: dict, thesis: dict) -> bool:
+    """Are all of the thesis' labels seen, their first times rising in the order of the thesis' times?"""
+    times = [first[k] for k in sorted(thesis, key=thesis.get)]
+    return all(math.isfinite(t) for t in times) and all(a < b for a, b in zip(times, times[1:]))
+
+
+def delay(first: dict, thesis: dict) -> float:
+    """The median over the labels seen of (our first time) / (the thesis' time); nan if none is seen."""
+    ratios = sorted(first[k] / t for k, t in thesis.items() if math.isfinite(first[k]))
+    if not ratios:
+        return math.nan
+    n = len(ratios)
+    return ratios[n // 2] if n % 2 else 0.5 * (ratios[n // 2 - 1] + ratios[n // 2])
+
+
+def _delay_cell(first: dict, thesis: dict) -> str:
+    d = delay(first, thesis)
+    return f"{'all, in order' if in_order(first, thesis) else 'no'}; {'—' if math.isnan(d) else f'{d:.2g}'}"
+
+
 def plates_timing(runs: Path) -> Result:
     pts = [(f"T0 = {c['T0']:g}, W/d = {c['W_d']:g}, e_n = {c['e_n']:g}", t)
            for c, t in sorted(_points(runs, "ch5_plates_t0") + _points(runs, "ch5_plates"),
@@ -70,14 +90,16 @@ def plates_timing(runs: Path) -> Result:
              "pattern, plates, ν = 0.15, e_n = 0.85, β_w = −0.6, L:W:D = 2:1:1, started from a lattice with "
              "Gaussian velocities at temperature T0 (the thesis states a lattice and random velocities, no "
              "temperature). The thesis' times are those of its snapshots, so they bound its first times from above.",
-             "", "| run | " + " | ".join(labels) + " | within ×2 of the thesis |", "|---|" + "---|" * (len(labels) + 1),
-             "| the thesis | " + " | ".join(f"{PLATES_TIMES[k]:g}" for k in labels) + " | — |"]
+             "", "| run | " + " | ".join(labels) + " | within ×2 of the thesis | thesis' sequence; median delay |",
+             "|---|" + "---|" * (len(labels) + 2),
+             "| the thesis | " + " | ".join(f"{PLATES_TIMES[k]:g}" for k in labels) + " | — | — |"]
     best = []
     for name, times in pts:
         first = first_times(times, labels)
         ok = matched(first, PLATES_TIMES)
         best.append((len(ok), name))
-        lines.append(f"| {name} | " + " | ".join(_cell(first[k]) for k in labels) + f" | {len(ok)} of {len(labels)} |")
+        lines.append(f"| {name} | " + " | ".join(_cell(first[k]) for k in labels) + f" | {len(ok)} of {len(labels)} | "
+                     f"{_delay_cell(first, PLATES_TIMES)} |")
     n_best, who = max(best)
     lines.append("")
     if n_best >= len(labels) - 1:
@@ -85,8 +107,10 @@ def plates_timing(runs: Path) -> Result:
                      "thesis' snapshots: the initial temperature (with the size) explains the timing.")
         return Result(EXPLAINED, "\n".join(lines))
     lines.append(f"At best ({who}) {n_best} of the {len(labels)} first times fall within a factor {NEAR:g} of the "
-                 "thesis' snapshot times. Open question: what initial state and time unit the thesis used; T0 "
-                 "over three decades does not close the gap, so the initial temperature alone does not explain it.")
+                 "thesis' snapshot times; the median delay is our first time over the thesis' per label seen (labels "
+                 "are a heuristic reading of the modes and come and go, so a first time can precede the stage's "
+                 "main appearance). Open question: what initial state and time unit the thesis used; T0 over three "
+                 "decades does not close the gap, so the initial temperature alone does not explain it.")
     return Result(OPEN, "\n".join(lines))
 
 
@@ -98,16 +122,28 @@ def duct_sign(runs: Path) -> Result:
     lines = ["The square duct (ν = 0.15, L:W:D = 2:1:1), whose β_w the thesis gives as +0.6 in §5.4.2's text and "
              "−0.6 in Fig. 5.17's caption, run at both: the first time of each label (`granpois spectrum --from "
              "0`) and how many frames carry it.", "",
-             "| run | " + " | ".join(labels) + " |", "|---|" + "---|" * len(labels),
-             "| the thesis (snapshot times) | " + " | ".join(f"{DUCT_TIMES[k]:g}" for k in labels) + " |"]
-    seen = {}
+             "| run | " + " | ".join(labels) + " | thesis' sequence; median delay |", "|---|" + "---|" * (len(labels) + 1),
+             "| the thesis (snapshot times) | " + " | ".join(f"{DUCT_TIMES[k]:g}" for k in labels) + " | — |"]
+    seen, ordered = {}, {}
     for cfg, times in pts:
         first = first_times(times, labels)
         beta = cfg["beta_w"]
         seen[beta] = max(seen.get(beta, []), matched(first, DUCT_TIMES), key=len)
+        if in_order(first, DUCT_TIMES):
+            ordered[beta] = first
         lines.append(f"| β_w = {beta:+g}, e_n = {cfg['e_n']:g}, W/d = {cfg['W_d']:g} | " + " | ".join(
-            f"{_cell(first[k])} ({len(times.get(k, []))} frames)" if times.get(k) else "—" for k in labels) + " |")
+            f"{_cell(first[k])} ({len(times.get(k, []))} frames)" if times.get(k) else "—" for k in labels)
+            + f" | {_delay_cell(first, DUCT_TIMES)} |")
     lines.append("")
+    if len(ordered) == 1:
+        (beta, first), = ordered.items()
+        ratios = [first[k] / DUCT_TIMES[k] for k in labels]
+        lines.append(f"Only β_w = {beta:+g} shows the thesis' whole sequence in its order (each label's first time "
+                     f"after the previous one's), every stage {min(ratios):.2g}-{max(ratios):.2g} × the thesis' "
+                     f"snapshot time (median {delay(first, DUCT_TIMES):.2g}): the sign that reproduces the thesis is "
+                     f"β_w = {beta:+g}. The common delay, which the plates show too, is the subject of the "
+                     "plates' timing investigation.")
+        return Result(EXPLAINED, "\n".join(lines))
     counts = {b: len(v) for b, v in seen.items()}
     winner = max(counts, key=counts.get)
     if counts[winner] >= 3 and all(c < counts[winner] for b, c in counts.items() if b != winner):
@@ -116,8 +152,10 @@ def duct_sign(runs: Path) -> Result:
         return Result(EXPLAINED, "\n".join(lines))
     lines.append("Neither sign reproduces the sequence in the thesis' order and timing ("
                  + ", ".join(f"β_w = {b:+g}: {c} of {len(labels)} labels near the thesis' times" for b, c in counts.items())
-                 + "). Open question: whether the labeller reads a square wave that the thesis saw in its "
-                   "iso-surfaces only; the iso-surface figures of this report show the frames themselves.")
+                 + f"; the whole sequence in the thesis' order: {', '.join(f'β_w = {b:+g}' for b in ordered) or 'neither'}). "
+                   "Open question: whether a longer run brings the missing stages, or the labeller misses "
+                   "patterns the thesis saw in its iso-surfaces; the iso-surface figures of this report show the "
+                   "frames themselves.")
     return Result(OPEN, "\n".join(lines))
 
 
