@@ -107,7 +107,7 @@ clean: clean-cache
 	rm -rf $(VENV) .pytest_cache
 
 ## thesis: the thesis-reproduction sweeps configs/thesis/ch*.toml (chapters 3-4 reduced, chapter 5's waves at the thesis'
-## size: about 40 min with make -j2 on a free 2-core Xeon, 2026-12-19) into runs/thesis/<name>/, each point
+## size: about an hour with make -j2 on a free 2-core AMD EPYC, 2026-12-19) into runs/thesis/<name>/, each point
 ## resumable, then docs/THESIS.md and docs/thesis/*.png (make -j2 thesis;
 ## THESIS_ONLY=ch4 runs only the configs whose names start so; make -k goes on past failed points; a larger t_end or
 ## collisions_per_particle in a config extends the points already run)
