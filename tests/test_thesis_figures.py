@@ -9,7 +9,7 @@ import pytest
 
 from granpois.analysis import output
 from granpois.thesis import figures as F
-from test_thesis import fake_sweep
+from sweeps import fake_sweep
 
 ROUNDOFF = 1e-9
 

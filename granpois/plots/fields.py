@@ -54,7 +54,7 @@ def _grid(table: dict):
     return ys, zs, (lambda col: np.asarray(col, dtype=np.float64).reshape(ny, nz))
 
 
-def _centre_line(table: dict, along: str):
+def centre_line(table: dict, along: str):
     """The profile along `along` through the centre of the other axis: the central row, or the mean of two."""
     ys, zs, grid = _grid(table)
     other = zs if along == "y" else ys
@@ -105,7 +105,7 @@ def draw(run_dir: Path) -> list:
     with figure(prof, "profiles") as fig:
         axes = fig.subplots(1, 3)
         for along, style, other in (("y", "o-", "z"), ("z", "s--", "y")):
-            line, at = _centre_line(table, along)
+            line, at = centre_line(table, along)
             for ax, name in zip(axes, FIELDS):
                 errorbar(ax, line[along], line[name], line[name + "_err"], fmt=style, ms=3,
                          label=f"along ${along}$ at ${other}/d = {at:.3g}$")

@@ -30,11 +30,10 @@ from ..errors import GranpoisError
 from ..io.files import replacing
 from ..plots._common import errorbar, figure, read_csv, read_toml
 from ..sweep.fit import fit_rows, point_rows
-from .findings import middle
+from ..plots.fields import centre_line
+from .findings import KN, NOT_RUN, middle, pooled
 
 DPI = 100
-KN = "Kn_enskog_mean"
-NOT_RUN = "not yet run"
 DRAWN = "drawn"
 FAILED = "not drawn"
 KN_LABEL = r"Kn $=\lambda/W$"
@@ -117,9 +116,7 @@ def two_walls(row: dict, key: str, interior_only: bool = False) -> tuple:
     vals = [(_num(row.get(f"{w}.{key}")), _num(row.get(f"{w}.{key}_err"))) for w in ("y_low", "y_high")
             if not interior_only or row.get(f"{w}.peak") == "interior"]
     vals = [(v, e) for v, e in vals if math.isfinite(v)]
-    if not vals:
-        return math.nan, math.nan
-    return float(np.mean([v for v, _ in vals])), float(math.sqrt(sum(e * e for _, e in vals)) / len(vals))
+    return pooled(vals) if vals else (math.nan, math.nan)
 
 
 def profile(sweep_dir: Path, row: dict) -> dict | None:
@@ -371,8 +368,6 @@ def velocity_en_draw(data, out: Path) -> list:
 # --- Figs. 3.15-3.22: velocity distributions ------------------------------------------------------
 BINS = ("wall", "intermediate", "centre")
 COMPONENTS = ("x", "y")
-VDF_FIGURES = {("e_n", 0.99): "3.15", ("e_n", 0.9): "3.16-3.18", ("e_n", 0.85): "3.19",
-               ("beta_w", 0.9): "3.15", ("beta_w", -0.5): "3.20", ("beta_w", 0.0): "3.21-3.22"}
 
 
 def tail_points(c: np.ndarray, P: np.ndarray, side: str, C: float, c_from: float = 1.0,
@@ -521,10 +516,9 @@ def vdf_bimodal_data(runs: Path):
             continue
         t = read_csv(pd / "vdf_wall.csv")
         peaks = ((read_toml(pd / "vdf_summary.toml") or {}).get("peaks", {}).get("wall", {}).get("y", {}))
-        H = peaks.get("H", [])
+        H, H_err = pooled(list(zip(peaks["H"], peaks["H_err"]))) if peaks.get("H") else (math.nan, math.nan)
         out.append({"Kn": _num(r.get(KN)), "c": t["c"], "P": t["P_y"], "kind": peaks.get("kind", "not estimated"),
-                    "H": float(np.mean(H)) if H else math.nan,
-                    "H_err": float(math.sqrt(sum(e * e for e in peaks.get("H_err", []))) / len(H)) if H else math.nan,
+                    "H": H, "H_err": H_err,
                     "sep": _num(peaks.get("separation")), "sep_err": _num(peaks.get("separation_err"))})
     return out or None
 
@@ -755,12 +749,8 @@ def mean_field_profile(path: Path, W: float) -> dict:
     """U/U_0, nu and T/T_0 against y/W from a fields.csv: the profile itself between plates (bins along y),
     in the duct (a y-z grid) the mean over the one or two middle z rows; U_0, T_0 at the profile's middle."""
     t = read_csv(path)
-    if "z" in t:
-        keep = np.isin(t["z"], middle(np.unique(t["z"])))
-        ys = np.unique(t["y"][keep])
-        cols = {k: np.array([t[k][keep & (t["y"] == y)].mean() for y in ys]) for k in ("Ux", "nu", "T")}
-    else:
-        ys, cols = t["y"], {k: t[k] for k in ("Ux", "nu", "T")}
+    cols = centre_line(t, "y")[0] if "z" in t else t
+    ys = cols["y"]
     mid = np.isin(ys, middle(ys))
     U0, T0 = cols["Ux"][mid].mean(), cols["T"][mid].mean()
     return {"y_W": ys / W, "U_U0": cols["Ux"] / U0, "nu": cols["nu"], "T_T0": cols["T"] / T0}
@@ -813,8 +803,8 @@ def isosurface_data(runs: Path):
     out = {}
     for sweep, title, _ in CH5:
         d, rows = done_rows(runs, sweep)
-        rows = [r for r in rows if (d / r["name"] / "run.h5").exists() and labels_of(d / r["name"])]
-        r = iso_point(rows)
+        labels = {r["name"]: labels_of(d / r["name"]) for r in rows if (d / r["name"] / "run.h5").exists()}
+        r = iso_point([r for r in rows if labels.get(r["name"])])
         if r is None:
             continue
         pd = d / r["name"]
@@ -823,7 +813,7 @@ def isosurface_data(runs: Path):
         W = _num(cfg.get("W_d"))
         box = (W * _num(cfg.get("L_W")), W, W * _num(cfg.get("D_W")))
         cells = tuple(max(4, round(e / ISO_CELL)) for e in box)
-        for label, t in first_frames(labels_of(pd)):
+        for label, t in first_frames(labels[r["name"]]):
             nu, spacing, origin = isosurface.run_density_field(pd, t, bins=cells)
             frames.append((label, t, isosurface.isosurface(nu, spacing, origin)))
         out[(sweep, title)] = {"e_n": _num(r.get("e_n")), "frames": frames, "box": box}

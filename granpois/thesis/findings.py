@@ -62,7 +62,7 @@ def _with(rows, key):
     return [r for r in rows if isinstance(r.get(key), (int, float)) and math.isfinite(r[key])]
 
 
-def _pooled(pairs) -> tuple:
+def pooled(pairs) -> tuple:
     """Mean of (value, error) pairs and its standard error (the errors combined as independent)."""
     return (float(np.mean([v for v, _ in pairs])),
             float(math.sqrt(sum(e * e for _, e in pairs)) / len(pairs)))
@@ -70,7 +70,7 @@ def _pooled(pairs) -> tuple:
 
 def _mean(rows, y):
     """Mean of y over rows (point_rows) and its standard error, from y and y_err."""
-    return _pooled([(r[y], r.get(y + "_err", math.nan)) for r in rows])
+    return pooled([(r[y], r.get(y + "_err", math.nan)) for r in rows])
 
 
 def _signed(diff, err, expect_positive: bool, tol: float = 0.0):
@@ -163,7 +163,8 @@ def check_value(c, rows, sweep_dir):
     return f"{c['y']} = {_fmt(v, e)}", verdict, why
 
 
-def _read_csv(path):
+def read_rows(path) -> list[dict]:
+    """The rows of a granpois CSV (`#` comment lines, then a header row) as dicts of strings."""
     with open(path) as f:
         return list(csv.DictReader(line for line in f if not line.startswith("#")))
 
@@ -176,7 +177,7 @@ def check_vdf_alpha(c, rows, sweep_dir):
     dirs = _vdf_points(c, rows, sweep_dir, "vdf_tails.csv")
     if not dirs:
         return "", NOT_RUN, "no vdf_tails.csv"
-    vals = [(float(t["alpha"]), float(t["alpha_err"])) for d in dirs for t in _read_csv(d / "vdf_tails.csv")
+    vals = [(float(t["alpha"]), float(t["alpha_err"])) for d in dirs for t in read_rows(d / "vdf_tails.csv")
             if t["bin"] == c["bin"] and t["component"] == c["component"] and t["side"] == c["side"]
             and t["method"] == "double_log" and t["status"] == "fitted"]
     if not vals:
@@ -187,7 +188,7 @@ def check_vdf_alpha(c, rows, sweep_dir):
 def vdf_bin_row(point_dir: Path, component: str, which: str) -> dict:
     """The vdf_moments.csv row (strings) of a point's wall bin (the smallest y) or centre bin (the bin
     centre nearest the median y: bins are symmetric about the channel's centre) for one component."""
-    m = [r for r in _read_csv(Path(point_dir) / "vdf_moments.csv") if r["component"] == component]
+    m = [r for r in read_rows(Path(point_dir) / "vdf_moments.csv") if r["component"] == component]
     ys = np.array([float(r["y"]) for r in m])
     return m[int(np.argmin(ys))] if which == "wall" else m[int(np.argmin(np.abs(ys - np.median(ys))))]
 
@@ -205,7 +206,7 @@ def check_vdf_kurtosis(c, rows, sweep_dir):
 
 def _pooled_row(name, vals, c):
     """(ours, verdict, why) for the points' (value, error) pairs pooled into one value."""
-    v, e = _pooled(vals)
+    v, e = pooled(vals)
     verdict, why = _value_verdict(v, e, c)
     return f"{name} = {_fmt(v, e)}", verdict, why
 
@@ -243,7 +244,7 @@ def profile_across(path: Path, y: str, across: str) -> tuple:
     """(positions, values, errors) of column `y` of a fields.csv against the column `across`, averaged
     over the other binned axes (the errors combined as independent)."""
     groups: dict = {}
-    for row in _read_csv(path):
+    for row in read_rows(path):
         groups.setdefault(float(row[across]), []).append((float(row[y]), float(row.get(y + "_err", "nan"))))
     pos = np.array(sorted(groups))
     vals = np.array([np.mean([v for v, _ in groups[p]]) for p in pos])
@@ -293,8 +294,9 @@ def middle(values):
 def corner_and_centre(path: Path, y: str) -> dict:
     """Column `y` of a duct's fields.csv (a y-z grid) in its four corner bins (the bins at both walls of
     both axes) and at its centre (the middle bin or two of each axis), each averaged and its error
-    combined as independent: {"corner": (value, error), "centre": (value, error)}."""
-    cells = {(float(r["y"]), float(r["z"])): (float(r[y]), float(r.get(y + "_err", "nan"))) for r in _read_csv(path)}
+    combined as independent, and the bins' width along y (the first bin starts at the wall):
+    {"corner": (value, error), "centre": (value, error), "width": w}."""
+    cells = {(float(r["y"]), float(r["z"])): (float(r[y]), float(r.get(y + "_err", "nan"))) for r in read_rows(path)}
     ys, zs = sorted({k[0] for k in cells}), sorted({k[1] for k in cells})
 
     def mean(keys):
@@ -302,7 +304,7 @@ def corner_and_centre(path: Path, y: str) -> dict:
         return (float(np.mean([v for v, _ in vals])), math.sqrt(sum(e * e for _, e in vals)) / len(vals))
 
     return {"corner": mean([(a, b) for a in (ys[0], ys[-1]) for b in (zs[0], zs[-1])]),
-            "centre": mean([(a, b) for a in middle(ys) for b in middle(zs)])}
+            "centre": mean([(a, b) for a in middle(ys) for b in middle(zs)]), "width": 2 * ys[0]}
 
 
 def check_corner(c, rows, sweep_dir):
@@ -311,7 +313,7 @@ def check_corner(c, rows, sweep_dir):
     (within SIGMAS errors + `tol`)."""
     def at(where, region):
         dirs = _vdf_points({"where": where}, rows, sweep_dir, "fields.csv")
-        return _pooled([corner_and_centre(d / "fields.csv", c["y"])[region] for d in dirs]) if dirs else None
+        return pooled([corner_and_centre(d / "fields.csv", c["y"])[region] for d in dirs]) if dirs else None
 
     a = at(c["a"], "corner")
     b = at(c["a"], "centre") if c.get("against") == "centre" else at(c["b"], "corner")

@@ -3,13 +3,12 @@ beta_w, and its corners' density against its centre."""
 
 from __future__ import annotations
 
-import csv
 import math
 from pathlib import Path
 
 from ..config import tomllib
 from ..sweep.fit import point_rows
-from .findings import SIGMAS, corner_and_centre
+from .findings import SIGMAS, corner_and_centre, read_rows
 from .investigations import EXPLAINED, NOT_RUN, OPEN, Result
 
 # The thesis' times of its plates snapshots (§5.4.1, Figs. 5.8-5.14) and its square duct's (§5.4.2,
@@ -25,9 +24,8 @@ def label_times(point_dir: Path) -> dict | None:
     if not path.exists():
         return None
     out: dict = {}
-    with open(path) as f:
-        for row in csv.DictReader(line for line in f if not line.startswith("#")):
-            out.setdefault(row["label"], []).append(float(row["time"]))
+    for row in read_rows(path):
+        out.setdefault(row["label"], []).append(float(row["time"]))
     return out
 
 
@@ -185,11 +183,8 @@ def duct_corners(runs: Path) -> Result:
              "corner / centre (reachable) |", "|---|---|---|---|---|---|---|"]
     at_08 = None
     for r in sorted(rows, key=lambda r: -r["e_n"]):
-        path = sweep_dir / r["name"] / "fields.csv"
-        with open(path) as f:
-            width = 2 * min(float(x["y"]) for x in csv.DictReader(line for line in f if not line.startswith("#")))
-        got = corner_and_centre(path, "nu")
-        (c, ce), (m, me) = got["corner"], got["centre"]
+        got = corner_and_centre(sweep_dir / r["name"] / "fields.csv", "nu")
+        (c, ce), (m, me), width = got["corner"], got["centre"], got["width"]
         frac = corner_reach(width)
         cr, cre = c / frac, ce / frac
         lines.append(f"| {r['e_n']:g} | {width:.3g} d | {c:.4g} ± {ce:.2g} | {frac:.3f} | {cr:.4g} ± {cre:.2g} | "

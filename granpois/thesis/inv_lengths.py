@@ -12,7 +12,6 @@ NOT_RUN (Table 3.1's analytic candidates need no runs). Units d = m = g = 1.
 
 from __future__ import annotations
 
-import csv
 import math
 from pathlib import Path
 
@@ -22,6 +21,7 @@ from ..analysis import kinetic, stats
 from ..errors import RunDirError
 from ..sweep.expand import read_sweep_dir
 from ..sweep.fit import fit_rows, point_rows
+from .findings import read_rows
 from .investigations import EXPLAINED, NOT_RUN, OPEN, Investigation, Result
 
 SIGMAS = 2.0  # a difference counts when it exceeds this many standard errors
@@ -106,8 +106,7 @@ def bin_mean_lambda(fields_csv: Path) -> float:
     """The channel average (equal-width bins) of the local Enskog mean free path lambda_E(nu(y)) of a
     fields.csv (granpois bin); nan for an unreadable file or no bins with nu > 0."""
     try:
-        with open(fields_csv) as f:
-            nus = [float(r["nu"]) for r in csv.DictReader(line for line in f if not line.startswith("#"))]
+        nus = [float(r["nu"]) for r in read_rows(fields_csv)]
     except (OSError, KeyError, ValueError):
         return math.nan
     nus = np.array([v for v in nus if math.isfinite(v) and v > 0])

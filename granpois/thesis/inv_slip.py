@@ -11,7 +11,6 @@ the committed configs/findings; none runs a simulation. The helpers above them a
 
 from __future__ import annotations
 
-import csv
 import math
 from pathlib import Path
 
@@ -20,8 +19,9 @@ import numpy as np
 from ..analysis import kinetic, stats
 from ..config import tomllib
 from ..errors import ConfigError
+from ..plots._common import read_csv
 from ..sweep.fit import point_rows
-from .findings import FINDINGS, SIGMAS, load_findings
+from .findings import FINDINGS, SIGMAS, evaluate, load_findings
 from .investigations import EXPLAINED, NOT_RUN, OPEN, Result
 
 CONFIGS = Path("configs/thesis")
@@ -57,13 +57,6 @@ def sign_word(slope: float, se: float) -> str:
     if abs(slope) <= SIGMAS * se:
         return "within errors"
     return "thesis" if slope > 0 else "opposite"
-
-
-def read_fields(path: Path) -> dict[str, np.ndarray]:
-    """The columns of a granpois bin fields.csv (comment lines skipped) as float arrays."""
-    with open(path) as f:
-        rows = list(csv.DictReader(line for line in f if not line.startswith("#")))
-    return {k: np.array([float(r[k]) for r in rows]) for k in rows[0]} if rows else {}
 
 
 def wall_extrapolation(y, U, U_err, W: float, k: int = WALL_FIT_BINS) -> tuple[float, float]:
@@ -132,7 +125,7 @@ def _points(sweep_dir: Path) -> list[dict]:
         d = sweep_dir / r["name"]
         cfg = tomllib.loads((d / "config.toml").read_text()) if (d / "config.toml").exists() else {}
         W = float(cfg.get("W_d", r.get("W_d", math.nan)))
-        fields = read_fields(d / "fields.csv") if (d / "fields.csv").exists() else None
+        fields = read_csv(d / "fields.csv") if (d / "fields.csv").exists() else None
         out.append({**r, "nu": float(cfg.get("nu", r.get("nu", math.nan))), "e_n": float(cfg.get("e_n", r.get("e_n"))),
                     "beta_w": cfg.get("beta_w"), "W": W, "measures": point_measures(r, fields, W)})
     return out
@@ -241,7 +234,7 @@ def run_slip_en(runs: Path) -> Result:
         "Slopes against e_n (weighted least squares over the points; positive = the thesis' sign, U_w falling as "
         f"e_n falls; the word says whether the slope is beyond {SIGMAS:g} standard errors). The ratios' errors "
         "combine the errors of numerator and denominator as independent, except U_w/U_0 (jackknife of the ratio); "
-        "the extrapolation is the weighted quadratic through the 5 bins nearest each wall, at the wall.",
+        f"the extrapolation is the weighted quadratic through the {WALL_FIT_BINS} bins nearest each wall, at the wall.",
         "",
         head, *body, "",
         "The points (U_0 the centre velocity, sqrt(g d)):", "", *_values_table(tables), "",
@@ -619,7 +612,6 @@ def coverage(findings: list[dict]) -> dict:
 
 def run_coverage(runs: Path, findings_path: Path = FINDINGS) -> Result:
     """Investigation 3: does every stated result of chapters 3-5 (with a figure) have a findings row?"""
-    from .findings import evaluate  # the verdicts of the rows, as the report's table gives them
 
     try:
         cov = coverage(load_findings(findings_path))

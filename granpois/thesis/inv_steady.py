@@ -49,9 +49,9 @@ def window_stats(point_dir: Path) -> dict | None:
 def energy_drift(t: np.ndarray, e: np.ndarray, blocks: int = BLOCKS) -> dict:
     """Relative drift of e(t): (slope of a straight line through the `blocks` block means) x duration /
     mean e, and its standard error from the block means' scatter about the line (nan with < 3 blocks)."""
-    m = len(t) // blocks
-    if m < 1 or blocks < 3:
+    if blocks < 3 or len(t) < blocks:
         return {"drift": math.nan, "drift_err": math.nan}
+    m = len(t) // blocks
     tb = t[:m * blocks].reshape(blocks, m).mean(axis=1)
     eb = e[:m * blocks].reshape(blocks, m).mean(axis=1)
     coef, cov = np.polyfit(tb, eb, 1, cov=True)

@@ -22,7 +22,7 @@ import numpy as np
 
 from ..config import tomllib
 from ..sweep.fit import point_rows
-from .findings import KN, SIGMAS, _pooled, _read_csv, matches, vdf_bin_row
+from .findings import KN, SIGMAS, pooled, read_rows, matches, vdf_bin_row
 from .investigations import EXPLAINED, NOT_RUN, OPEN, Investigation, Result
 
 SWEEP_BETA = "ch3_vdf_beta_w"  # Figs. 3.20-3.22: W/d = 10, 50, 250 at beta_w = -0.5, 0, 0.9
@@ -135,7 +135,7 @@ def _kurtosis_points(runs: Path) -> list[dict]:
         for r in _rows(runs, sweep, where):
             if not (r["dir"] / "vdf_moments.csv").exists() or not isinstance(r.get(KN), float):
                 continue
-            ks = [float(m["kurtosis"]) for m in _read_csv(r["dir"] / "vdf_moments.csv") if m["component"] == "x"]
+            ks = [float(m["kurtosis"]) for m in read_rows(r["dir"] / "vdf_moments.csv") if m["component"] == "x"]
             out.append({"sweep": sweep, "name": r["name"], "dir": r["dir"], "W_d": r["W_d"],
                         "L_d": r["W_d"] * r["L_W"], "Kn": r[KN], "bins": len(ks),
                         "centre": _kurtosis(vdf_bin_row(r["dir"], "x", "centre")),
@@ -267,25 +267,26 @@ def _tail_rows(r: dict, name: str) -> tuple[list[str], list[tuple], int | None]:
     """Per method, the table row of one point's bin `name` (its four tails, their pooled mean and the refits
     beyond the larger thresholds), the double-log verdict inputs (bin, e_n, mean, thesis, tol) and the
     bin's samples; nothing when the point has no such bin."""
-    tails = [t for t in _read_csv(r["dir"] / "vdf_tails.csv") if t["bin"] == name]
+    tails = [t for t in read_rows(r["dir"] / "vdf_tails.csv") if t["bin"] == name]
     if not tails or not (r["dir"] / f"vdf_{name}.csv").exists():
         return [], [], None
     n = _samples(r["dir"], name)
-    hist = _read_csv(r["dir"] / f"vdf_{name}.csv")
+    hist = read_rows(r["dir"] / f"vdf_{name}.csv")
     edges = edges_of(np.array([float(h["c"]) for h in hist]))
     want, tol = THESIS_ALPHA[name].get(round(r["e_n"], 2), (math.nan, 0.0))
+    counts = {comp: [float(h["n_" + comp]) for h in hist] for comp in ("x", "y")}
+    refit = {th: [refit_tail(edges, counts[comp], th, 10, side) for comp in ("x", "y") for side in ("left", "right")]
+             for th in THRESHOLDS[1:]}  # both methods per tail and threshold
     rows, verdicts = [], []
     for method in ("double_log", "direct"):
         vals = [(float(t["alpha"]), float(t["alpha_err"])) for comp in ("x", "y") for side in ("left", "right")
                 for t in tails if t["component"] == comp and t["side"] == side and t["method"] == method
                 and t["status"] == "fitted"]
-        mean = _pooled(vals) if vals else (math.nan, math.nan)
+        mean = pooled(vals) if vals else (math.nan, math.nan)
         refits = []
         for th in THRESHOLDS[1:]:
-            fits = [refit_tail(edges, [float(h["n_" + comp]) for h in hist], th, 10, side)[method]
-                    for comp in ("x", "y") for side in ("left", "right")]
-            got = [(f["alpha"], f["alpha_err"]) for f in fits if f["status"] == "fitted"]
-            refits.append(f"{_f(*_pooled(got), 2)} ({len(got)} of 4)" if got else "not fitted")
+            got = [(f[method]["alpha"], f[method]["alpha_err"]) for f in refit[th] if f[method]["status"] == "fitted"]
+            refits.append(f"{_f(*pooled(got), 2)} ({len(got)} of 4)" if got else "not fitted")
         rows.append(f"| {name} | {r['e_n']:g} | {n} | {method} | {', '.join(_f(v, e, 2) for v, e in vals)} | "
                     f"{_f(*mean, 3)} | {refits[0]} | {refits[1]} | {'—' if math.isnan(want) else f'{want:g}'} |")
         if method == "double_log" and math.isfinite(mean[0]) and math.isfinite(want):
@@ -316,11 +317,13 @@ def _instant_text(pts: list, verdicts: list) -> tuple[list[str], list[str]]:
     cache: dict = {}
     for b, e, w, t in differ:
         r = by_en.get(round(e, 2))
-        fits = cache.setdefault(round(e, 2), _instant_tails(r) if r else {}).get(b, [])
+        if round(e, 2) not in cache:  # one re-analysis per point, for all its differing bins
+            cache[round(e, 2)] = _instant_tails(r) if r else {}
+        fits = cache[round(e, 2)].get(b, [])
         if not fits:
             still.append(f"{b} bin, e_n = {e:g}")
             continue
-        m = _pooled(fits)
+        m = pooled(fits)
         agree = abs(m[0] - w) <= SIGMAS * m[1] + t
         lines.append(f"- {b} bin, e_n = {e:g}: {', '.join(_f(v, x, 2) for v, x in fits)}; mean {_f(*m, 3)} against "
                      f"the thesis' {w:g}: {'agrees' if agree else 'still differs'}")
@@ -458,8 +461,8 @@ def default_bins(runs: Path) -> Result:
             doc = tomllib.loads(s.read_text())
             named = [int(b["samples"]) for b in doc.get("bins", [])]
             coarse = any("instead" in n for n in doc.get("notes", []))
-            fitted = sum(t["status"] == "fitted" for t in _read_csv(r["dir"] / "vdf_tails.csv"))
-            total = len(_read_csv(r["dir"] / "vdf_tails.csv"))
+            tails = read_rows(r["dir"] / "vdf_tails.csv")
+            fitted, total = sum(t["status"] == "fitted" for t in tails), len(tails)
             pts.append((sweep, r["name"], doc["grid"]["shape"], min(named), coarse, fitted, total))
     if not pts:
         return Result(NOT_RUN, f"No vdf_summary.toml in the ch3_vdf_* sweeps under {runs}.")
