@@ -69,6 +69,9 @@ def test_vdf_kurtosis_of_a_wide_bin_across_a_linear_profile(tmp_path):
     variants = {label: (centre, wall) for label, centre, wall in inv_vdf._variants({"dir": run})}
     assert variants[inv_vdf.ONE_BIN][0][0] == pytest.approx(one.moments["kurtosis"][0, 0], abs=tol)
     assert inv_vdf.INSTANT in variants  # the window is vdf's default there: after the detected transient
+    inst = compute(run, VdfOptions(fluct="instant"))
+    c = [b["flat"] for b in inst.chosen if "centre" in b["names"]][0]
+    assert variants[inv_vdf.INSTANT][0][0] == pytest.approx(float(inst.moments["kurtosis"][0][c]), rel=1e-12)
     six = compute(run, VdfOptions(nbins=(6,), bins=("centre",), t_from=0.0))
     y = pos[..., 1].ravel()
     for b in range(6):  # bins of width 2: U spreads by 1 sd-unit, kurtosis 3 - 1.2 (1/12)^2 / (13/12)^2
@@ -215,6 +218,9 @@ def test_tail_exponents_against_the_thesis(tmp_path, centre, wall, status, off):
                 in res.text)
         assert res.text.count(f"| {name} | 0.99 | 5000 |") == 2 and f"| {thesis} |" in res.text
     assert "from 5000 independent samples" in res.text
+    # the refits beyond |c| = 1.5 of Gaussian histograms: all four tails fitted, pooled alpha near 2
+    refit = res.text.split(f"| {centre:g} ± 0.05 | ")[1].split(" |")[0]
+    assert refit.endswith("(4 of 4)") and abs(float(refit.split(" ±")[0]) - 2.0) < 0.5
     if off:
         assert f"{off} bin, e_n = 0.99:" in res.text
 
